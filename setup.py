@@ -1,0 +1,44 @@
+"""ament_python build of twolink_dynamics (colcon on a Jazzy install, or pip in a venv)."""
+
+from glob import glob
+import os
+
+from setuptools import find_packages, setup
+
+PACKAGE = 'twolink_dynamics'
+
+
+def tree(folder):
+    """data_files entries that install ``folder`` under share/<package>/ keeping its layout."""
+    entries = []
+    for root, _dirs, files in os.walk(folder):
+        if files:
+            entries.append((os.path.join('share', PACKAGE, root),
+                            [os.path.join(root, f) for f in sorted(files)]))
+    return entries
+
+
+setup(
+    name=PACKAGE,
+    version='0.1.0',
+    packages=find_packages(exclude=['test', 'test.*', 'bench', 'bench.*']),
+    data_files=[
+        ('share/ament_index/resource_index/packages', ['resource/' + PACKAGE]),
+        ('share/' + PACKAGE, ['package.xml', 'README.md']),
+        ('share/' + PACKAGE + '/config', glob('config/*.yaml')),
+    ] + tree('config/cases'),
+    install_requires=['setuptools'],
+    zip_safe=True,
+    maintainer='twolink_dynamics maintainers',
+    maintainer_email='maintainers@twolink-dynamics.invalid',
+    description='Torque feedforward of the JAERI-M 89-219 two-link arm for ROS 2',
+    license='Apache-2.0',
+    tests_require=['pytest'],
+    entry_points={
+        'console_scripts': [
+            'trajectory_node = twolink_dynamics.nodes.trajectory_node:main',
+            'dynamics_node = twolink_dynamics.nodes.dynamics_node:main',
+            'run_case = twolink_dynamics.tools.run_case:main',
+        ],
+    },
+)

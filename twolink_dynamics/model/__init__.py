@@ -1,0 +1,1 @@
+"""Plain numerical models of the paper (no ROS import anywhere in this package)."""

@@ -1,0 +1,131 @@
+"""Robot parameters of the two-link arm, loaded from YAML and validated."""
+
+from dataclasses import asdict, dataclass, fields
+import math
+from typing import Optional
+
+import yaml
+
+#: Parameter names and their meaning (SI units); the order is the YAML order.
+PARAMETER_DOCS = {
+    'm1': 'mass of link 1 [kg]',
+    'm2': 'mass of link 2 [kg]',
+    'd1': 'length of link 1 along the joint-1 axis [m]',
+    'a2': 'length of link 2 [m]',
+    'g': 'gravitational acceleration along +z0 [m/s^2]',
+    'link1_axial_inertia': ('moment of inertia of link 1 about the joint-1 axis [kg m^2]; '
+                            '0 (default) means m1 d1^2 / 3 as in the paper'),
+}
+
+
+class RobotParamsError(ValueError):
+    """A robot parameter is missing, of the wrong type or physically invalid."""
+
+
+@dataclass(frozen=True)
+class RobotParams:
+    """Masses, lengths and gravity of the paper's arm (Fig. 1), SI units."""
+
+    m1: float = 1.0
+    m2: float = 1.0
+    d1: float = 1.0
+    a2: float = 1.0
+    g: float = 9.80665
+    link1_axial_inertia: float = 0.0
+
+    def __post_init__(self):
+        for f in fields(self):
+            value = getattr(self, f.name)
+            if isinstance(value, bool) or not isinstance(value, (int, float)):
+                raise RobotParamsError(
+                    f'robot parameter {f.name!r} must be a number, got {value!r}')
+            value = float(value)
+            object.__setattr__(self, f.name, value)
+            if not math.isfinite(value):
+                raise RobotParamsError(
+                    f'robot parameter {f.name!r} must be finite, got {value!r}')
+        for name in ('m1', 'm2', 'd1', 'a2'):
+            if getattr(self, name) <= 0.0:
+                raise RobotParamsError(
+                    f'robot parameter {name!r} ({PARAMETER_DOCS[name]}) must be > 0, '
+                    f'got {getattr(self, name)!r}')
+        if self.g < 0.0:
+            raise RobotParamsError(f'robot parameter \'g\' must be >= 0, got {self.g!r}')
+        if self.link1_axial_inertia < 0.0:
+            raise RobotParamsError(
+                'robot parameter \'link1_axial_inertia\' must be >= 0 '
+                f'(0 selects m1 d1^2/3), got {self.link1_axial_inertia!r}')
+
+    @property
+    def i1(self) -> float:
+        """Link 1's moment of inertia about the joint-1 axis (paper: m1 d1^2 / 3)."""
+        if self.link1_axial_inertia > 0.0:
+            return self.link1_axial_inertia
+        return self.m1 * self.d1 ** 2 / 3.0
+
+    def as_dict(self) -> dict:
+        return asdict(self)
+
+
+def robot_params_from_mapping(mapping: dict, source: str = 'robot parameters') -> RobotParams:
+    """Build RobotParams from a flat mapping, refusing unknown keys."""
+    if not isinstance(mapping, dict):
+        raise RobotParamsError(f'{source}: expected a mapping of parameters, got {mapping!r}')
+    known = set(PARAMETER_DOCS)
+    unknown = sorted(set(mapping) - known)
+    if unknown:
+        raise RobotParamsError(
+            f'{source}: unknown robot parameter(s) {unknown}; known: {sorted(known)}')
+    try:
+        return RobotParams(**mapping)
+    except RobotParamsError as exc:
+        raise RobotParamsError(f'{source}: {exc}') from None
+
+
+def _find_robot_section(document, node_names):
+    """Return the parameter dict of a ROS 2 params file, or the document itself if flat."""
+    if isinstance(document, dict):
+        for key in list(node_names) + ['/**']:
+            section = document.get(key)
+            if isinstance(section, dict) and isinstance(section.get('ros__parameters'), dict):
+                return section['ros__parameters']
+    return document
+
+
+def load_robot_params(path: str, node_names=('dynamics_node',)) -> RobotParams:
+    """Load robot parameters from a ROS 2 params file (``/**: ros__parameters:``) or flat YAML.
+
+    Keys of the params file that are not robot parameters (other node parameters) are
+    ignored; every robot parameter that is present is validated.
+    """
+    try:
+        with open(path, 'r', encoding='utf-8') as stream:
+            document = yaml.safe_load(stream)
+    except OSError as exc:
+        raise RobotParamsError(f'cannot read robot parameter file {path!r}: {exc}') from None
+    except yaml.YAMLError as exc:
+        raise RobotParamsError(f'robot parameter file {path!r} is not valid YAML: {exc}') from None
+    section = _find_robot_section(document, node_names)
+    if not isinstance(section, dict):
+        raise RobotParamsError(f'robot parameter file {path!r}: expected a mapping')
+    values = {k: v for k, v in section.items() if k in PARAMETER_DOCS}
+    if not values:
+        raise RobotParamsError(
+            f'robot parameter file {path!r} holds none of {sorted(PARAMETER_DOCS)}')
+    return robot_params_from_mapping(values, source=f'robot parameter file {path!r}')
+
+
+def dump_robot_params(params: RobotParams, path: Optional[str] = None,
+                      comment: str = '') -> str:
+    """Write params as a ROS 2 params file (``/**: ros__parameters:``); return the text."""
+    lines = []
+    for line in comment.splitlines():
+        lines.append(f'# {line}' if line else '#')
+    lines += ['/**:', '  ros__parameters:']
+    for name in PARAMETER_DOCS:
+        lines.append(f'    {name}: {getattr(params, name)!r}  # {PARAMETER_DOCS[name]}')
+    text = '\n'.join(lines) + '\n'
+    if path is not None:
+        with open(path, 'w', encoding='utf-8') as stream:
+            stream.write(text)
+    return text

@@ -1,0 +1,113 @@
+"""Turn a stream of stamped joint setpoints into validated states with accelerations.
+
+Plain Python, no ROS: the dynamics node feeds it the fields of each message. Accelerations
+come from a backward difference of consecutive velocities and stamps,
+``qdd_k = (qd_k - qd_{k-1}) / (t_k - t_{k-1})``, and are 0 on the first sample of a stream.
+A stamp that goes backwards, or a gap longer than ``max_gap``, starts a new stream.
+"""
+
+import math
+from typing import NamedTuple, Optional, Sequence
+
+#: Reasons a sample is rejected; each is counted separately.
+REJECT_REASONS = (
+    'missing_joint', 'duplicate_name', 'length_mismatch', 'missing_position',
+    'missing_velocity', 'missing_acceleration', 'non_finite', 'repeated_stamp',
+    'bad_point_count', 'non_finite_result',
+)
+
+
+class Rejected(Exception):
+    """A sample that cannot be used; ``reason`` is one of REJECT_REASONS."""
+
+    def __init__(self, reason, text):
+        super().__init__(text)
+        self.reason = reason
+
+
+class JointSample(NamedTuple):
+    """One validated state of the two joints in configured order (SI units)."""
+
+    stamp_ns: int
+    q: tuple
+    qd: tuple
+    qdd: tuple
+    new_stream: bool
+
+
+def joint_indices(names: Sequence[str], joint_names: Sequence[str]):
+    """Index in ``names`` of every configured joint; extra names are ignored."""
+    index = {}
+    for i, name in enumerate(names):
+        if name in index:
+            raise Rejected('duplicate_name', f'joint name {name!r} appears more than once')
+        index[name] = i
+    missing = [j for j in joint_names if j not in index]
+    if missing:
+        raise Rejected('missing_joint',
+                       f'message lacks joint(s) {missing}; it names {list(names)}')
+    return [index[j] for j in joint_names]
+
+
+def pick(values: Sequence[float], indices, field: str, n_names: int):
+    """The configured joints' entries of one array field, checked for length and finiteness."""
+    if len(values) == 0:
+        raise Rejected(f'missing_{field}', f'message has no {field} values')
+    if len(values) != n_names:
+        raise Rejected('length_mismatch',
+                       f'{field} has {len(values)} values for {n_names} names')
+    picked = tuple(float(values[i]) for i in indices)
+    if not all(math.isfinite(v) for v in picked):
+        raise Rejected('non_finite', f'{field} is not finite: {list(picked)}')
+    return picked
+
+
+class SetpointStream:
+    """Validates samples and differentiates velocity; one instance per input topic."""
+
+    def __init__(self, joint_names: Sequence[str], max_gap: float):
+        self.joint_names = list(joint_names)
+        self.max_gap_ns = int(round(float(max_gap) * 1e9))
+        self._last_stamp_ns: Optional[int] = None
+        self._last_qd = None
+
+    def reset(self):
+        """Forget the previous sample: the next one starts a new stream."""
+        self._last_stamp_ns = None
+        self._last_qd = None
+
+    def _check_stamp(self, stamp_ns):
+        if self._last_stamp_ns is None:
+            return True
+        if stamp_ns == self._last_stamp_ns:
+            raise Rejected('repeated_stamp',
+                           f'stamp {stamp_ns} ns repeats the previous sample\'s stamp')
+        return stamp_ns < self._last_stamp_ns or stamp_ns - self._last_stamp_ns > self.max_gap_ns
+
+    def from_joint_state(self, stamp_ns, names, position, velocity) -> JointSample:
+        """Validate one JointState's fields; acceleration by backward difference."""
+        indices = joint_indices(names, self.joint_names)
+        q = pick(position, indices, 'position', len(names))
+        qd = pick(velocity, indices, 'velocity', len(names))
+        new_stream = self._check_stamp(stamp_ns)
+        if new_stream:
+            qdd = (0.0,) * len(qd)
+        else:
+            dt = (stamp_ns - self._last_stamp_ns) * 1e-9
+            qdd = tuple((v - v0) / dt for v, v0 in zip(qd, self._last_qd))
+        return JointSample(stamp_ns, q, qd, qdd, new_stream)
+
+    def from_trajectory_point(self, stamp_ns, names, position, velocity,
+                              acceleration) -> JointSample:
+        """Validate one trajectory point's fields, keeping its exact accelerations."""
+        indices = joint_indices(names, self.joint_names)
+        q = pick(position, indices, 'position', len(names))
+        qd = pick(velocity, indices, 'velocity', len(names))
+        qdd = pick(acceleration, indices, 'acceleration', len(names))
+        new_stream = self._check_stamp(stamp_ns)
+        return JointSample(stamp_ns, q, qd, qdd, new_stream)
+
+    def accept(self, sample: JointSample):
+        """Make ``sample`` the previous one of the stream (call once it was used)."""
+        self._last_stamp_ns = sample.stamp_ns
+        self._last_qd = sample.qd

@@ -1,0 +1,71 @@
+"""Closed-form inverse dynamics of the two-link arm, eqs. (2.39)/(2.40), split by effect.
+
+    tau1 = (I1 + m2 a2^2 c2^2 / 3) qdd1 - (2/3) m2 a2^2 s2 c2 qd1 qd2            (2.39)
+    tau2 = (1/3) m2 a2^2 qdd2 + (1/3) m2 a2^2 s2 c2 qd1^2 + (1/2) m2 a2 g c2     (2.40)
+
+with ``I1`` link 1's moment of inertia about the joint-1 axis (the paper: m1 d1^2 / 3).
+ACC is the inertial part (J_ii qdd_i), CENT the centripetal part (a velocity squared), COR the
+Coriolis part (product of two different velocities) and GRV the gravity part; TOTAL is their
+sum. CENT on joint 1, COR on joint 2 and GRV on joint 1 are identically zero.
+"""
+
+import math
+from typing import NamedTuple
+
+import numpy as np
+
+from .robot_params import RobotParams
+
+PARTS = ('acc', 'cent', 'cor', 'grv', 'total')
+#: Labels of the parts as the paper's figures print them.
+PART_LABELS = {'acc': 'ACC', 'cent': 'CENT', 'cor': 'COR', 'grv': 'GRV', 'total': 'TOTAL'}
+
+
+class TorqueSplit(NamedTuple):
+    """Joint torques [N m] by effect; each field has the shape of the inputs' (..., 2)."""
+
+    acc: np.ndarray
+    cent: np.ndarray
+    cor: np.ndarray
+    grv: np.ndarray
+    total: np.ndarray
+
+
+def torque_split(params: RobotParams, q, qd, qdd) -> TorqueSplit:
+    """Evaluate (2.39)/(2.40) for arrays of states of shape (..., 2), vectorised."""
+    q = np.asarray(q, dtype=float)
+    qd = np.asarray(qd, dtype=float)
+    qdd = np.asarray(qdd, dtype=float)
+    if q.shape[-1:] != (2,) or qd.shape != q.shape or qdd.shape != q.shape:
+        raise ValueError(
+            f'q, qd and qdd must have the same shape (..., 2), got {q.shape}, {qd.shape}, '
+            f'{qdd.shape}')
+    m2a2sq = params.m2 * params.a2 ** 2
+    s2 = np.sin(q[..., 1])
+    c2 = np.cos(q[..., 1])
+    acc = np.empty_like(q)
+    cent = np.zeros_like(q)
+    cor = np.zeros_like(q)
+    grv = np.zeros_like(q)
+    acc[..., 0] = (params.i1 + m2a2sq * c2 ** 2 / 3.0) * qdd[..., 0]          # J11 qdd1
+    acc[..., 1] = m2a2sq / 3.0 * qdd[..., 1]                                 # J22 qdd2
+    cor[..., 0] = -2.0 / 3.0 * m2a2sq * s2 * c2 * qd[..., 0] * qd[..., 1]   # sigma11 qd1 qd2
+    cent[..., 1] = m2a2sq / 3.0 * s2 * c2 * qd[..., 0] ** 2                 # Lambda21 qd1^2
+    grv[..., 1] = 0.5 * params.m2 * params.a2 * params.g * c2               # G2 g
+    return TorqueSplit(acc, cent, cor, grv, acc + cent + cor + grv)
+
+
+def torque_split_one(params: RobotParams, q, qd, qdd):
+    """Same as :func:`torque_split` for one state, with plain floats (fast path for nodes).
+
+    Returns a tuple of five ``(tau1, tau2)`` tuples in the order of :data:`PARTS`.
+    """
+    m2a2sq = params.m2 * params.a2 ** 2
+    s2 = math.sin(q[1])
+    c2 = math.cos(q[1])
+    acc = ((params.i1 + m2a2sq * c2 * c2 / 3.0) * qdd[0], m2a2sq / 3.0 * qdd[1])
+    cent = (0.0, m2a2sq / 3.0 * s2 * c2 * qd[0] * qd[0])
+    cor = (-2.0 / 3.0 * m2a2sq * s2 * c2 * qd[0] * qd[1], 0.0)
+    grv = (0.0, 0.5 * params.m2 * params.a2 * params.g * c2)
+    total = (acc[0] + cent[0] + cor[0] + grv[0], acc[1] + cent[1] + cor[1] + grv[1])
+    return acc, cent, cor, grv, total

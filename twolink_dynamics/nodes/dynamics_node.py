@@ -1,0 +1,165 @@
+"""dynamics_node: joint setpoints in, torque feedforward and its ACC/CENT/COR/GRV parts out."""
+
+import time
+
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+from rclpy.node import Node
+from sensor_msgs.msg import JointState
+from std_msgs.msg import Float64MultiArray
+from trajectory_msgs.msg import JointTrajectory
+
+from ..model.setpoint_stream import Rejected, REJECT_REASONS, SetpointStream
+from ..model.torque_split import PARTS, torque_split_one
+from ..ros.node_main import EXECUTORS, run_node
+from ..ros.params import declare, declare_joint_names, declare_robot_params, ParameterError
+from ..ros.qos import DIAGNOSTICS_QOS, STREAM_QOS
+from ..ros.throttled_log import ThrottledLog
+
+INPUTS = ('joint_states', 'joint_trajectory')
+FEEDFORWARD_TOPIC = 'feedforward_effort'
+#: Topic of each part; TOTAL is feedforward_effort itself.
+PART_TOPICS = {part: FEEDFORWARD_TOPIC if part == 'total' else f'{FEEDFORWARD_TOPIC}/{part}'
+               for part in PARTS}
+
+
+def stamp_to_ns(stamp) -> int:
+    return stamp.sec * 1_000_000_000 + stamp.nanosec
+
+
+class DynamicsNode(Node):
+    """Computes (2.39)/(2.40) for every setpoint and publishes TOTAL and the four parts."""
+
+    NODE_NAME = 'dynamics_node'
+
+    def __init__(self):
+        super().__init__(self.NODE_NAME)
+        self.joint_names = declare_joint_names(self)
+        self.robot = declare_robot_params(self)
+        self.input = declare(self, 'input', 'joint_states',
+                             f'which setpoint topic to use: one of {INPUTS}')
+        if self.input not in INPUTS:
+            raise ParameterError(f'parameter \'input\' must be one of {INPUTS}, got '
+                                 f'{self.input!r}')
+        max_gap = declare(self, 'max_gap', 0.5,
+                          'a stamp gap longer than this [s] starts a new stream', 1e-6, 1e6)
+        self.command_topic = declare(
+            self, 'effort_command_topic', '',
+            'if set, also publish TOTAL as std_msgs/Float64MultiArray in joint order here')
+        period = declare(self, 'diagnostics_period', 1.0,
+                         'period of the /diagnostics report [s]', 0.01, 3600.0)
+        log_period = declare(self, 'error_log_period', 1.0,
+                             'at most one error line per reason and period [s]', 0.0, 3600.0)
+        self.executor_kind = declare(self, 'executor', 'single_threaded',
+                                     f'executor to spin with: one of {EXECUTORS}')
+
+        self.stream = SetpointStream(self.joint_names, max_gap)
+        self.errors = ThrottledLog(self.get_logger(), log_period)
+        self.accepted = 0
+        self.rejected = dict.fromkeys(REJECT_REASONS, 0)
+        self.streams_started = 0
+        self._received_in_period = 0
+        self._period_start = time.monotonic()
+
+        self.publishers_by_part = {part: self.create_publisher(JointState, topic, STREAM_QOS)
+                                   for part, topic in PART_TOPICS.items()}
+        self.command_publisher = (
+            self.create_publisher(Float64MultiArray, self.command_topic, STREAM_QOS)
+            if self.command_topic else None)
+        self.diagnostics_publisher = self.create_publisher(
+            DiagnosticArray, '/diagnostics', DIAGNOSTICS_QOS)
+        if self.input == 'joint_states':
+            self.subscription = self.create_subscription(
+                JointState, 'joint_setpoints', self.on_joint_state, STREAM_QOS)
+        else:
+            self.subscription = self.create_subscription(
+                JointTrajectory, 'joint_setpoint_trajectory', self.on_trajectory, STREAM_QOS)
+        self.diagnostics_timer = self.create_timer(period, self.publish_diagnostics)
+        self.get_logger().info(
+            f'computing feedforward for joints {self.joint_names} from '
+            f'{self.subscription.topic_name} with {self.robot}')
+
+    # Input -----------------------------------------------------------------------------------
+    def on_joint_state(self, msg: JointState):
+        self._received_in_period += 1
+        stamp_ns = stamp_to_ns(msg.header.stamp)
+        try:
+            sample = self.stream.from_joint_state(stamp_ns, msg.name, msg.position,
+                                                  msg.velocity)
+        except Rejected as exc:
+            self.reject(exc, stamp_ns)
+            return
+        self.compute_and_publish(sample, msg.header)
+
+    def on_trajectory(self, msg: JointTrajectory):
+        self._received_in_period += 1
+        stamp_ns = stamp_to_ns(msg.header.stamp)
+        if len(msg.points) != 1:
+            self.reject(Rejected('bad_point_count',
+                                 f'expected exactly one point, got {len(msg.points)}'), stamp_ns)
+            return
+        point = msg.points[0]
+        stamp_ns += stamp_to_ns(point.time_from_start)
+        try:
+            sample = self.stream.from_trajectory_point(
+                stamp_ns, msg.joint_names, point.positions, point.velocities,
+                point.accelerations)
+        except Rejected as exc:
+            self.reject(exc, stamp_ns)
+            return
+        self.compute_and_publish(sample, msg.header)
+
+    def reject(self, exc: Rejected, stamp_ns: int):
+        self.rejected[exc.reason] += 1
+        self.errors.error(exc.reason, f'rejected setpoint stamped {stamp_ns} ns: {exc}')
+
+    # Output ----------------------------------------------------------------------------------
+    def compute_and_publish(self, sample, header):
+        parts = torque_split_one(self.robot, sample.q, sample.qd, sample.qdd)
+        total = parts[-1]
+        if not all(abs(v) < float('inf') for v in total):
+            self.reject(Rejected('non_finite_result',
+                                 f'torque is not finite for q={sample.q} qd={sample.qd} '
+                                 f'qdd={sample.qdd}'), sample.stamp_ns)
+            return
+        self.stream.accept(sample)
+        self.accepted += 1
+        if sample.new_stream:
+            self.streams_started += 1
+        for part, values in zip(PARTS, parts):
+            msg = JointState()
+            msg.header = header
+            msg.name = self.joint_names
+            msg.effort = list(values)
+            self.publishers_by_part[part].publish(msg)
+        if self.command_publisher is not None:
+            self.command_publisher.publish(Float64MultiArray(data=list(total)))
+
+    def publish_diagnostics(self):
+        now = time.monotonic()
+        elapsed = max(now - self._period_start, 1e-9)
+        rate = self._received_in_period / elapsed
+        self._received_in_period = 0
+        self._period_start = now
+        rejected = sum(self.rejected.values())
+        status = DiagnosticStatus()
+        status.name = f'{self.get_name()}: setpoint input'
+        status.hardware_id = self.get_fully_qualified_name()
+        status.level = DiagnosticStatus.OK if rejected == 0 else DiagnosticStatus.WARN
+        status.message = (f'{self.accepted} accepted, {rejected} rejected, '
+                          f'{rate:.1f} msg/s on {self.subscription.topic_name}')
+        values = {'accepted': self.accepted, 'rejected': rejected,
+                  'streams_started': self.streams_started, 'input_rate_hz': f'{rate:.3f}'}
+        values.update({f'rejected.{reason}': n for reason, n in self.rejected.items()})
+        status.values = [KeyValue(key=k, value=str(v)) for k, v in values.items()]
+        array = DiagnosticArray()
+        array.header.stamp = self.get_clock().now().to_msg()
+        array.status = [status]
+        self.diagnostics_publisher.publish(array)
+
+
+def main(args=None):
+    return run_node(DynamicsNode, args)
+
+
+if __name__ == '__main__':
+    raise SystemExit(main())

@@ -1,0 +1,190 @@
+"""trajectory_node: publishes the paper's bang-bang motion as joint setpoints."""
+
+from fractions import Fraction
+import math
+
+from builtin_interfaces.msg import Duration, Time
+from rclpy.duration import Duration as RclDuration
+from rclpy.node import Node
+from rclpy.parameter import Parameter
+from rclpy.task import Future
+from sensor_msgs.msg import JointState
+from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
+
+from ..model.bang_bang_profile import bang_bang_profile, duration_from_speed, sample_count
+from ..model.paper_cases import PAPER_CASES
+from ..ros.node_main import EXECUTORS, run_node
+from ..ros.params import declare, declare_joint_names, ParameterError
+from ..ros.qos import STREAM_QOS
+
+
+def ns_to_time(ns: int) -> Time:
+    return Time(sec=ns // 1_000_000_000, nanosec=ns % 1_000_000_000)
+
+
+def resolve_motion(case, start, goal, duration, average_speed, peak_speed):
+    """Start [rad], goal [rad] and T [s] from a paper case and/or explicit parameters."""
+    if case:
+        if case not in PAPER_CASES:
+            raise ParameterError(f'parameter \'case\' is {case!r}; known paper cases: '
+                                 f'{", ".join(PAPER_CASES)}')
+        paper = PAPER_CASES[case]
+        start = paper.start_positions if start is None else start
+        goal = paper.goal_positions if goal is None else goal
+    if start is None or goal is None:
+        raise ParameterError('set parameter \'case\' (a paper case) or both '
+                             '\'start_positions\' and \'goal_positions\' [rad]')
+    start, goal = list(start), list(goal)
+    if len(start) != 2 or len(goal) != 2:
+        raise ParameterError('parameters \'start_positions\' and \'goal_positions\' need two '
+                             f'values each [rad], got {start} and {goal}')
+    if not all(math.isfinite(v) for v in start + goal):
+        raise ParameterError(f'start/goal positions must be finite, got {start} and {goal}')
+    speeds = [s for s in (average_speed, peak_speed) if s > 0.0]
+    if len(speeds) + (duration > 0.0) > 1:
+        raise ParameterError('set only one of \'duration\', \'average_speed\' and '
+                             '\'peak_speed\'')
+    try:
+        if average_speed > 0.0:
+            duration = duration_from_speed(start, goal, average_speed=average_speed)
+        elif peak_speed > 0.0:
+            duration = duration_from_speed(start, goal, peak_speed=peak_speed)
+    except ValueError as exc:
+        raise ParameterError(f'cannot derive the duration: {exc}') from None
+    if duration <= 0.0:
+        if not case:
+            raise ParameterError('set \'duration\' [s], \'average_speed\' or \'peak_speed\' '
+                                 '[rad/s]')
+        duration = PAPER_CASES[case].duration
+    return start, goal, float(duration)
+
+
+class TrajectoryNode(Node):
+    """Publishes samples t_k = k / rate, k = 0..N, of eqs. (3.5)-(3.9), stamped start + t_k."""
+
+    NODE_NAME = 'trajectory_node'
+
+    def __init__(self):
+        super().__init__(self.NODE_NAME)
+        self.joint_names = declare_joint_names(self)
+        case = declare(self, 'case', '', 'paper case to run (fig05 ... fig36); explicit '
+                       'start_positions, goal_positions and duration override its values')
+        start = declare(self, 'start_positions', Parameter.Type.DOUBLE_ARRAY,
+                        'start angles of joint 1 and joint 2 [rad]')
+        goal = declare(self, 'goal_positions', Parameter.Type.DOUBLE_ARRAY,
+                       'goal angles of joint 1 and joint 2 [rad]')
+        duration = declare(self, 'duration', 0.0, 'motion duration T [s]; 0: from a speed '
+                           'or the case', 0.0, 1e6)
+        average_speed = declare(self, 'average_speed', 0.0, 'average speed of the joint with '
+                                'the largest travel [rad/s]; 0: unused', 0.0, 1e3)
+        peak_speed = declare(self, 'peak_speed', 0.0, 'peak speed of the joint with the '
+                             'largest travel [rad/s]; 0: unused', 0.0, 1e3)
+        self.rate = declare(self, 'rate', 100.0, 'publish rate [Hz]', 0.1, 10000.0)
+        self.wait_for_subscribers = declare(
+            self, 'wait_for_subscribers', 0, 'start once joint_setpoints has this many '
+            'matched subscriptions', 0, 1000)
+        self.wait_for_trajectory_subscribers = declare(
+            self, 'wait_for_trajectory_subscribers', 0, 'start once joint_setpoint_trajectory '
+            'has this many matched subscriptions', 0, 1000)
+        self.subscriber_timeout = declare(
+            self, 'subscriber_timeout', 30.0, 'give up waiting for subscribers after [s]',
+            0.0, 3600.0)
+        self.hold_goal = declare(self, 'hold_goal', False, 'after the motion, keep '
+                                 'publishing the goal at the rate instead of exiting')
+        self.executor_kind = declare(self, 'executor', 'single_threaded',
+                                     f'executor to spin with: one of {EXECUTORS}')
+        self.case = case
+        self.start, self.goal, self.duration = resolve_motion(
+            case, start, goal, duration, average_speed, peak_speed)
+        self.last_index = sample_count(self.duration, self.rate)
+        self._rate_fraction = Fraction(self.rate).limit_denominator(1_000_000)
+
+        self.state_publisher = self.create_publisher(JointState, 'joint_setpoints', STREAM_QOS)
+        self.trajectory_publisher = self.create_publisher(
+            JointTrajectory, 'joint_setpoint_trajectory', STREAM_QOS)
+        self.done = Future()
+        self.exit_code = 0
+        self.next_index = 0
+        self.start_ns = None
+        self._wait_start = self.get_clock().now()
+        self.timer = self.create_timer(1.0 / self.rate, self.on_timer)
+        self.get_logger().info(
+            f'{case or "motion"}: {self.start} -> {self.goal} rad in {self.duration} s, '
+            f'{self.last_index + 1} samples at {self.rate} Hz')
+
+    def offset_ns(self, index: int) -> int:
+        """t_k in integer nanoseconds, exactly k / rate rounded to the nanosecond."""
+        r = self._rate_fraction
+        return (2 * index * 1_000_000_000 * r.denominator + r.numerator) // (2 * r.numerator)
+
+    def subscribers_ready(self) -> bool:
+        return (self.state_publisher.get_subscription_count() >= self.wait_for_subscribers
+                and self.trajectory_publisher.get_subscription_count()
+                >= self.wait_for_trajectory_subscribers)
+
+    def on_timer(self):
+        now = self.get_clock().now()
+        if self.start_ns is None:
+            if not self.subscribers_ready():
+                waited = now - self._wait_start
+                if waited > RclDuration(seconds=self.subscriber_timeout):
+                    self.get_logger().error(
+                        f'timed out after {self.subscriber_timeout} s waiting for '
+                        f'{self.wait_for_subscribers} subscriber(s) of joint_setpoints and '
+                        f'{self.wait_for_trajectory_subscribers} of joint_setpoint_trajectory'
+                        f' (have {self.state_publisher.get_subscription_count()} and '
+                        f'{self.trajectory_publisher.get_subscription_count()})')
+                    self.exit_code = 1
+                    self.done.set_result(False)
+                return
+            self.start_ns = now.nanoseconds
+        elapsed_ns = now.nanoseconds - self.start_ns
+        due = (elapsed_ns * self._rate_fraction.numerator
+               // (1_000_000_000 * self._rate_fraction.denominator))
+        if not self.hold_goal:
+            due = min(due, self.last_index)
+        if due >= self.next_index:
+            self.publish_samples(self.next_index, due)
+            self.next_index = due + 1
+        if not self.hold_goal and self.next_index > self.last_index:
+            self.finish()
+
+    def publish_samples(self, first: int, last: int):
+        """Publish samples first..last (inclusive) in order, computed in one vectorised call."""
+        offsets = [self.offset_ns(k) for k in range(first, last + 1)]
+        motion = bang_bang_profile([o * 1e-9 for o in offsets], self.start, self.goal,
+                                   self.duration)
+        for i, offset in enumerate(offsets):
+            stamp = ns_to_time(self.start_ns + offset)
+            q = motion.q[i].tolist()
+            qd = motion.qd[i].tolist()
+            state = JointState()
+            state.header.stamp = stamp
+            state.name = self.joint_names
+            state.position = q
+            state.velocity = qd
+            self.state_publisher.publish(state)
+            trajectory = JointTrajectory()
+            trajectory.header.stamp = stamp
+            trajectory.joint_names = self.joint_names
+            trajectory.points = [JointTrajectoryPoint(
+                positions=q, velocities=qd, accelerations=motion.qdd[i].tolist(),
+                time_from_start=Duration(sec=0, nanosec=0))]
+            self.trajectory_publisher.publish(trajectory)
+
+    def finish(self):
+        self.timer.cancel()
+        for publisher in (self.state_publisher, self.trajectory_publisher):
+            if not publisher.wait_for_all_acked(RclDuration(seconds=10.0)):
+                self.get_logger().warning(
+                    f'not every subscriber of {publisher.topic_name} acknowledged the motion')
+        self.get_logger().info(f'published {self.last_index + 1} samples; done')
+        self.done.set_result(True)
+
+
+def main(args=None):
+    return run_node(TrajectoryNode, args)
+
+
+if __name__ == '__main__':
+    raise SystemExit(main())

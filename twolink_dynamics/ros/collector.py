@@ -1,0 +1,47 @@
+"""A node that subscribes to the package's topics and keeps every message it receives."""
+
+from diagnostic_msgs.msg import DiagnosticArray
+from rclpy.node import Node
+from sensor_msgs.msg import JointState
+from trajectory_msgs.msg import JointTrajectory
+
+from ..nodes.dynamics_node import PART_TOPICS
+from .qos import DIAGNOSTICS_QOS, STREAM_QOS
+
+#: Every topic of one run and its message type.
+RUN_TOPICS = {
+    'joint_setpoints': JointState,
+    'joint_setpoint_trajectory': JointTrajectory,
+    **{topic: JointState for topic in PART_TOPICS.values()},
+    '/diagnostics': DiagnosticArray,
+}
+
+
+class Collector(Node):
+    """Stores the messages of ``topics`` in arrival order, per topic."""
+
+    def __init__(self, topics=None, name='twolink_collector', context=None):
+        super().__init__(name, context=context)
+        topics = dict(RUN_TOPICS if topics is None else topics)
+        self.messages = {topic: [] for topic in topics}
+        self.subscriptions_by_topic = {}
+        for topic, msg_type in topics.items():
+            qos = DIAGNOSTICS_QOS if topic == '/diagnostics' else STREAM_QOS
+            self.subscriptions_by_topic[topic] = self.create_subscription(
+                msg_type, topic, self._keeper(topic), qos)
+
+    def _keeper(self, topic):
+        store = self.messages[topic]
+        return store.append
+
+    def count(self, topic):
+        return len(self.messages[topic])
+
+    def publishers_matched(self, topics, count=1):
+        """True when each of ``topics`` has ``count`` publishers matched to our subscription."""
+        return all(self.subscriptions_by_topic[t].get_publisher_count() >= count
+                   for t in topics)
+
+    def clear(self):
+        for store in self.messages.values():
+            store.clear()

@@ -1,0 +1,67 @@
+"""Declaring validated ROS 2 parameters and turning them into model objects."""
+
+import math
+
+from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor
+from rclpy.exceptions import (InvalidParameterTypeException, InvalidParameterValueException,
+                              ParameterUninitializedException)
+
+from ..model.robot_params import PARAMETER_DOCS, RobotParams, RobotParamsError
+
+#: Default values of the robot parameters (config/paper_robot.yaml, an assumption).
+ROBOT_DEFAULTS = RobotParams().as_dict()
+
+
+class ParameterError(ValueError):
+    """A node parameter has a wrong type or value; the message names the parameter."""
+
+
+def declare(node, name, default, description, low=None, high=None, read_only=True):
+    """Declare ``name`` with a description and an optional inclusive range; return its value.
+
+    ``default`` may be a value or an rclpy ``Parameter.Type`` (declared without a value).
+    """
+    descriptor = ParameterDescriptor(description=description, read_only=read_only)
+    if low is not None or high is not None:
+        if isinstance(default, int) and not isinstance(default, bool):
+            descriptor.integer_range = [IntegerRange(
+                from_value=int(low), to_value=int(high), step=0)]
+        else:
+            descriptor.floating_point_range = [FloatingPointRange(
+                from_value=float(low), to_value=float(high), step=0.0)]
+    try:
+        node.declare_parameter(name, default, descriptor)
+    except InvalidParameterTypeException as exc:
+        raise ParameterError(f'parameter {name!r} has the wrong type: {exc}') from None
+    except InvalidParameterValueException as exc:
+        raise ParameterError(
+            f'parameter {name!r} is out of its range [{low}, {high}]: {exc}') from None
+    try:
+        value = node.get_parameter(name).value
+    except ParameterUninitializedException:
+        return None
+    if isinstance(value, float) and not math.isfinite(value):
+        raise ParameterError(f'parameter {name!r} must be finite, got {value!r}')
+    return value
+
+
+def declare_robot_params(node) -> RobotParams:
+    """Declare m1, m2, d1, a2, g, link1_axial_inertia and return them validated."""
+    values = {}
+    for name, doc in PARAMETER_DOCS.items():
+        values[name] = declare(node, name, ROBOT_DEFAULTS[name], doc, 0.0, 1e9)
+    try:
+        return RobotParams(**values)
+    except RobotParamsError as exc:
+        raise ParameterError(str(exc)) from None
+
+
+def declare_joint_names(node, default=('joint1', 'joint2')):
+    """Declare ``joint_names`` (two distinct non-empty names) and return them as a list."""
+    names = declare(node, 'joint_names', list(default),
+                    'names of joint 1 (vertical axis) and joint 2 (horizontal axis)')
+    names = list(names)
+    if len(names) != 2 or len(set(names)) != 2 or not all(names):
+        raise ParameterError(
+            f'parameter \'joint_names\' must hold two distinct non-empty names, got {names}')
+    return names

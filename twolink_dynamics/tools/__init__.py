@@ -1,0 +1,1 @@
+"""Command-line tools of the package (the main job, bag tools, plots)."""
