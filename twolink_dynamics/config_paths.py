@@ -1,4 +1,5 @@
-"""Where the package's config/ folder is: the source tree, a colcon install or a pip prefix.
+"""
+Where the package's config/ folder is: the source tree, a colcon install or a pip prefix.
 
 The ament index is not used, so this works in a plain virtual environment as well.
 """
@@ -10,7 +11,7 @@ PACKAGE = 'twolink_dynamics'
 
 
 def config_dir() -> str:
-    """The folder holding paper_robot.yaml and cases/."""
+    """Return the folder holding paper_robot.yaml and cases/."""
     here = os.path.dirname(os.path.abspath(__file__))
     candidates = [
         os.path.join(os.path.dirname(here), 'config'),                     # source tree

@@ -1,4 +1,5 @@
-"""Bang-bang joint motion of the paper, eqs. (3.5)-(3.9).
+"""
+Bang-bang joint motion of the paper, eqs. (3.5)-(3.9).
 
 Every joint of a motion moves from ``theta0`` to ``theta_f`` in the same time ``T``: constant
 acceleration ``+a`` for the first half and ``-a`` for the second, with ``a = 4 dtheta / T^2``
@@ -60,7 +61,8 @@ def bang_bang_profile(t, theta0, theta_f, duration) -> JointMotion:
 
 
 def duration_from_speed(theta0, theta_f, peak_speed=None, average_speed=None) -> float:
-    """Duration T [s] so the joint with the largest travel moves at the given speed [rad/s].
+    """
+    Duration T [s] so the joint with the largest travel moves at the given speed [rad/s].
 
     Peak speed: ``T = 2 |dtheta| / V`` (3.8); average speed: ``T = |dtheta| / V_avg``. The
     paper's runs use 30 deg/s peak, 15 deg/s average.

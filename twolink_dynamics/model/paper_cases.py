@@ -1,4 +1,5 @@
-"""The paper's runs (section 3, Figs. 5-38) as motions of the bang-bang profile.
+"""
+The paper's runs (section 3, Figs. 5-38) as motions of the bang-bang profile.
 
 Angles as printed in the paper, in degrees; durations follow the paper's stated 15 deg/s
 average speed (9 s for fig05 and 6 s for fig22 are stated in the text).

@@ -50,10 +50,10 @@ class RobotParams:
                     f'robot parameter {name!r} ({PARAMETER_DOCS[name]}) must be > 0, '
                     f'got {getattr(self, name)!r}')
         if self.g < 0.0:
-            raise RobotParamsError(f'robot parameter \'g\' must be >= 0, got {self.g!r}')
+            raise RobotParamsError(f"robot parameter 'g' must be >= 0, got {self.g!r}")
         if self.link1_axial_inertia < 0.0:
             raise RobotParamsError(
-                'robot parameter \'link1_axial_inertia\' must be >= 0 '
+                "robot parameter 'link1_axial_inertia' must be >= 0 "
                 f'(0 selects m1 d1^2/3), got {self.link1_axial_inertia!r}')
 
     @property
@@ -93,7 +93,8 @@ def _find_robot_section(document, node_names):
 
 
 def load_robot_params(path: str, node_names=('dynamics_node',)) -> RobotParams:
-    """Load robot parameters from a ROS 2 params file (``/**: ros__parameters:``) or flat YAML.
+    """
+    Load robot parameters from a ROS 2 params file (``/**: ros__parameters:``) or flat YAML.
 
     Keys of the params file that are not robot parameters (other node parameters) are
     ignored; every robot parameter that is present is validated.

@@ -1,4 +1,5 @@
-"""Turn a stream of stamped joint setpoints into validated states with accelerations.
+"""
+Turn a stream of stamped joint setpoints into validated states with accelerations.
 
 Plain Python, no ROS: the dynamics node feeds it the fields of each message. Accelerations
 come from a backward difference of consecutive velocities and stamps,
@@ -50,7 +51,7 @@ def joint_indices(names: Sequence[str], joint_names: Sequence[str]):
 
 
 def pick(values: Sequence[float], indices, field: str, n_names: int):
-    """The configured joints' entries of one array field, checked for length and finiteness."""
+    """Pick the configured joints' entries of one array field; check length and finiteness."""
     if len(values) == 0:
         raise Rejected(f'missing_{field}', f'message has no {field} values')
     if len(values) != n_names:
@@ -81,7 +82,7 @@ class SetpointStream:
             return True
         if stamp_ns == self._last_stamp_ns:
             raise Rejected('repeated_stamp',
-                           f'stamp {stamp_ns} ns repeats the previous sample\'s stamp')
+                           f"stamp {stamp_ns} ns repeats the previous sample's stamp")
         return stamp_ns < self._last_stamp_ns or stamp_ns - self._last_stamp_ns > self.max_gap_ns
 
     def from_joint_state(self, stamp_ns, names, position, velocity) -> JointSample:

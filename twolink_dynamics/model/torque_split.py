@@ -1,4 +1,5 @@
-"""Closed-form inverse dynamics of the two-link arm, eqs. (2.39)/(2.40), split by effect.
+"""
+Closed-form inverse dynamics of the two-link arm, eqs. (2.39)/(2.40), split by effect.
 
     tau1 = (I1 + m2 a2^2 c2^2 / 3) qdd1 - (2/3) m2 a2^2 s2 c2 qd1 qd2            (2.39)
     tau2 = (1/3) m2 a2^2 qdd2 + (1/3) m2 a2^2 s2 c2 qd1^2 + (1/2) m2 a2 g c2     (2.40)
@@ -56,7 +57,8 @@ def torque_split(params: RobotParams, q, qd, qdd) -> TorqueSplit:
 
 
 def torque_split_one(params: RobotParams, q, qd, qdd):
-    """Same as :func:`torque_split` for one state, with plain floats (fast path for nodes).
+    """
+    Evaluate :func:`torque_split` for one state, with plain floats (fast path for nodes).
 
     Returns a tuple of five ``(tau1, tau2)`` tuples in the order of :data:`PARTS`.
     """

@@ -8,7 +8,7 @@ from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray
 from trajectory_msgs.msg import JointTrajectory
 
-from ..model.setpoint_stream import Rejected, REJECT_REASONS, SetpointStream
+from ..model.setpoint_stream import REJECT_REASONS, Rejected, SetpointStream
 from ..model.torque_split import PARTS, torque_split_one
 from ..ros.node_main import EXECUTORS, run_node
 from ..ros.params import declare, declare_joint_names, declare_robot_params, ParameterError
@@ -38,7 +38,7 @@ class DynamicsNode(Node):
         self.input = declare(self, 'input', 'joint_states',
                              f'which setpoint topic to use: one of {INPUTS}')
         if self.input not in INPUTS:
-            raise ParameterError(f'parameter \'input\' must be one of {INPUTS}, got '
+            raise ParameterError(f"parameter 'input' must be one of {INPUTS}, got "
                                  f'{self.input!r}')
         max_gap = declare(self, 'max_gap', 0.5,
                           'a stamp gap longer than this [s] starts a new stream', 1e-6, 1e6)

@@ -26,24 +26,24 @@ def resolve_motion(case, start, goal, duration, average_speed, peak_speed):
     """Start [rad], goal [rad] and T [s] from a paper case and/or explicit parameters."""
     if case:
         if case not in PAPER_CASES:
-            raise ParameterError(f'parameter \'case\' is {case!r}; known paper cases: '
+            raise ParameterError(f"parameter 'case' is {case!r}; known paper cases: "
                                  f'{", ".join(PAPER_CASES)}')
         paper = PAPER_CASES[case]
         start = paper.start_positions if start is None else start
         goal = paper.goal_positions if goal is None else goal
     if start is None or goal is None:
-        raise ParameterError('set parameter \'case\' (a paper case) or both '
-                             '\'start_positions\' and \'goal_positions\' [rad]')
+        raise ParameterError("set parameter 'case' (a paper case) or both "
+                             "'start_positions' and 'goal_positions' [rad]")
     start, goal = list(start), list(goal)
     if len(start) != 2 or len(goal) != 2:
-        raise ParameterError('parameters \'start_positions\' and \'goal_positions\' need two '
+        raise ParameterError("parameters 'start_positions' and 'goal_positions' need two "
                              f'values each [rad], got {start} and {goal}')
     if not all(math.isfinite(v) for v in start + goal):
         raise ParameterError(f'start/goal positions must be finite, got {start} and {goal}')
     speeds = [s for s in (average_speed, peak_speed) if s > 0.0]
     if len(speeds) + (duration > 0.0) > 1:
-        raise ParameterError('set only one of \'duration\', \'average_speed\' and '
-                             '\'peak_speed\'')
+        raise ParameterError("set only one of 'duration', 'average_speed' and "
+                             "'peak_speed'")
     try:
         if average_speed > 0.0:
             duration = duration_from_speed(start, goal, average_speed=average_speed)
@@ -53,7 +53,7 @@ def resolve_motion(case, start, goal, duration, average_speed, peak_speed):
         raise ParameterError(f'cannot derive the duration: {exc}') from None
     if duration <= 0.0:
         if not case:
-            raise ParameterError('set \'duration\' [s], \'average_speed\' or \'peak_speed\' '
+            raise ParameterError("set 'duration' [s], 'average_speed' or 'peak_speed' "
                                  '[rad/s]')
         duration = PAPER_CASES[case].duration
     return start, goal, float(duration)

@@ -5,8 +5,8 @@ from rclpy.node import Node
 from sensor_msgs.msg import JointState
 from trajectory_msgs.msg import JointTrajectory
 
-from ..nodes.dynamics_node import PART_TOPICS
 from .qos import DIAGNOSTICS_QOS, STREAM_QOS
+from ..nodes.dynamics_node import PART_TOPICS
 
 #: Every topic of one run and its message type.
 RUN_TOPICS = {
@@ -38,7 +38,7 @@ class Collector(Node):
         return len(self.messages[topic])
 
     def publishers_matched(self, topics, count=1):
-        """True when each of ``topics`` has ``count`` publishers matched to our subscription."""
+        """Tell whether each of ``topics`` has ``count`` publishers matched to our subscription."""
         return all(self.subscriptions_by_topic[t].get_publisher_count() >= count
                    for t in topics)
 

@@ -11,17 +11,18 @@ EXECUTORS = ('events', 'single_threaded')
 
 
 def make_executor(kind: str):
-    """An EventsExecutor (default, lower latency) or a SingleThreadedExecutor."""
+    """Make an EventsExecutor or a SingleThreadedExecutor."""
     if kind == 'events':
         from rclpy.experimental import EventsExecutor
         return EventsExecutor()
     if kind == 'single_threaded':
         return SingleThreadedExecutor()
-    raise ParameterError(f'parameter \'executor\' must be one of {EXECUTORS}, got {kind!r}')
+    raise ParameterError(f"parameter 'executor' must be one of {EXECUTORS}, got {kind!r}")
 
 
 def run_node(node_class, args=None):
-    """Create ``node_class`` and spin it until it finishes or is interrupted; return exit code.
+    """
+    Create ``node_class`` and spin it until it finishes or is interrupted; return exit code.
 
     A node may set ``node.done`` (a Future) to end the spin, and ``node.exit_code``.
     """

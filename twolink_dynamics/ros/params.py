@@ -17,7 +17,8 @@ class ParameterError(ValueError):
 
 
 def declare(node, name, default, description, low=None, high=None, read_only=True):
-    """Declare ``name`` with a description and an optional inclusive range; return its value.
+    """
+    Declare ``name`` with a description and an optional inclusive range; return its value.
 
     ``default`` may be a value or an rclpy ``Parameter.Type`` (declared without a value).
     """
@@ -63,5 +64,5 @@ def declare_joint_names(node, default=('joint1', 'joint2')):
     names = list(names)
     if len(names) != 2 or len(set(names)) != 2 or not all(names):
         raise ParameterError(
-            f'parameter \'joint_names\' must hold two distinct non-empty names, got {names}')
+            f"parameter 'joint_names' must hold two distinct non-empty names, got {names}")
     return names

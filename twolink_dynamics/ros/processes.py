@@ -1,4 +1,5 @@
-"""Starting the package's nodes as separate processes and always ending them.
+"""
+Starting the package's nodes as separate processes and always ending them.
 
 This stands in for ``ros2 launch``, which the PyPI ROS 2 wheels do not ship: each node runs
 as ``python -m twolink_dynamics.nodes.<node>`` with ordinary ``--ros-args``.
@@ -70,7 +71,7 @@ class NodeProcess:
         return self.process.poll()
 
     def output(self):
-        """What the process has written so far (its log file), as text."""
+        """Return what the process has written so far (its log file), as text."""
         if not self.log_path or not os.path.exists(self.log_path):
             return ''
         with open(self.log_path, 'rb') as stream:

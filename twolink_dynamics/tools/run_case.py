@@ -1,4 +1,5 @@
-"""The main job: run paper cases through the real ROS graph and report peak torques.
+"""
+The main job: run paper cases through the real ROS graph and report peak torques.
 
 Each case starts ``dynamics_node`` and ``trajectory_node`` as separate processes on an
 isolated graph, collects every message they publish, checks that nothing was lost and prints
@@ -103,7 +104,6 @@ def run_case(case, robot_path, rate=100.0, input_topic='joint_states', domain_id
             collector.destroy_node()
         executor.shutdown()
         rclpy.shutdown(context=context)
-
 
 
 def peak_table(run: CaseRun, joint_names=('joint1', 'joint2')):
