@@ -1,0 +1,217 @@
+"""
+dynamics_node on bad and unusual input: specific errors, diagnostics counts, no crash.
+
+Each test starts a real dynamics_node process and talks to it over its topics.
+"""
+
+import math
+
+from builtin_interfaces.msg import Time
+from diagnostic_msgs.msg import DiagnosticArray
+import numpy as np
+import pytest
+from rclpy.node import Node
+from sensor_msgs.msg import JointState
+from std_msgs.msg import Float64MultiArray
+from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
+
+from twolink_dynamics.model.robot_params import RobotParams
+from twolink_dynamics.model.torque_split import torque_split_one
+from twolink_dynamics.ros.collector import Collector
+from twolink_dynamics.ros.qos import STREAM_QOS
+
+ROBOT = RobotParams()
+Q = (0.3, -0.4)
+
+
+def stamp(seconds):
+    ns = int(round(seconds * 1e9))
+    return Time(sec=ns // 1_000_000_000, nanosec=ns % 1_000_000_000)
+
+
+def joint_state(t, names=('joint1', 'joint2'), position=Q, velocity=(0.1, 0.2)):
+    msg = JointState()
+    msg.header.stamp = stamp(t)
+    msg.name = list(names)
+    msg.position = [float(v) for v in position]
+    msg.velocity = [float(v) for v in velocity]
+    return msg
+
+
+class Harness:
+    """A dynamics_node process, a setpoint publisher and a collector on one graph."""
+
+    def __init__(self, graph, *ros_args, topics=None):
+        self.graph = graph
+        self.process = graph.start('dynamics_node', '-p', 'diagnostics_period:=0.2',
+                                   '-p', 'error_log_period:=0.0', *ros_args)
+        self.source = graph.add(Node, 'setpoint_source')
+        self.state_pub = self.source.create_publisher(JointState, 'joint_setpoints', STREAM_QOS)
+        self.traj_pub = self.source.create_publisher(
+            JointTrajectory, 'joint_setpoint_trajectory', STREAM_QOS)
+        topics = topics or {}
+        topics.update({'feedforward_effort': JointState,
+                       'feedforward_effort/acc': JointState, '/diagnostics': DiagnosticArray})
+        self.collector = graph.add(Collector, topics)
+        trajectory_input = 'input:=joint_trajectory' in ros_args
+        publisher = self.traj_pub if trajectory_input else self.state_pub
+        assert graph.spin_until(
+            lambda: self.collector.publishers_matched(
+                [t for t in topics if t != '/diagnostics'])
+            and publisher.get_subscription_count() >= 1, 30.0), self.process.output()
+
+    def send(self, *messages):
+        for msg in messages:
+            (self.traj_pub if isinstance(msg, JointTrajectory) else self.state_pub).publish(msg)
+
+    def effort(self, topic='feedforward_effort'):
+        return [list(m.effort) for m in self.collector.messages[topic]]
+
+    def diagnostics(self):
+        """Return the latest diagnostics values of the node as a dict of ints/floats."""
+        if not self.collector.messages['/diagnostics']:
+            return {}
+        status = self.collector.messages['/diagnostics'][-1].status[0]
+        return {kv.key: float(kv.value) for kv in status.values}
+
+    def wait_diagnostics(self, **expected):
+        ok = self.graph.spin_until(
+            lambda: all(self.diagnostics().get(k) == v for k, v in expected.items()), 20.0)
+        assert ok, f'diagnostics {self.diagnostics()} never showed {expected}'
+
+    def wait_effort(self, count):
+        assert self.graph.spin_until(lambda: len(self.effort()) >= count, 20.0), self.effort()
+        self.graph.spin_for(0.3)
+        assert len(self.effort()) == count, self.effort()
+
+
+def expected_total(q, qd, qdd):
+    return list(torque_split_one(ROBOT, q, qd, qdd)[-1])
+
+
+BAD_STATES = {
+    'missing_joint': joint_state(1.005, names=('joint1', 'elbow')),
+    'length_mismatch': joint_state(1.005, position=(0.1,)),
+    'missing_velocity': joint_state(1.005, velocity=()),
+    'missing_position': joint_state(1.005, position=()),
+    'duplicate_name': joint_state(1.005, names=('joint1', 'joint1')),
+    'non_finite': joint_state(1.005, velocity=(math.nan, 0.2)),
+    'repeated_stamp': joint_state(1.0),
+}
+
+
+@pytest.mark.ros
+@pytest.mark.parametrize('reason', sorted(BAD_STATES))
+def test_bad_joint_state_is_rejected_and_counted(reason, ros_graph):
+    harness = Harness(ros_graph)
+    harness.send(joint_state(1.0), BAD_STATES[reason], joint_state(1.01, velocity=(0.2, 0.1)))
+    harness.wait_effort(2)
+    harness.wait_diagnostics(accepted=2, rejected=1, **{f'rejected.{reason}': 1})
+    # The good sample after the bad one is computed from the previous good one.
+    np.testing.assert_allclose(harness.effort()[1],
+                               expected_total(Q, (0.2, 0.1), (10.0, -10.0)), atol=1e-9)
+    assert f'[{reason}]' in harness.process.output()
+    assert harness.process.poll() is None
+
+
+@pytest.mark.ros
+def test_infinite_and_huge_values(ros_graph):
+    harness = Harness(ros_graph)
+    harness.send(joint_state(1.0), joint_state(1.001, position=(0.0, math.inf)),
+                 joint_state(1.002, velocity=(1e300, 1e300)), joint_state(1.003))
+    harness.wait_effort(2)
+    harness.wait_diagnostics(accepted=2, **{'rejected.non_finite': 1,
+                                            'rejected.non_finite_result': 1})
+    assert harness.process.poll() is None
+
+
+@pytest.mark.ros
+def test_errors_are_rate_limited(ros_graph):
+    harness = Harness(ros_graph)
+    harness.process.stop()
+    harness = Harness(ros_graph, '-p', 'error_log_period:=60.0')
+    harness.send(*[joint_state(1.0 + i, names=('a', 'b')) for i in range(20)])
+    harness.wait_diagnostics(**{'rejected.missing_joint': 20})
+    assert harness.process.output().count('[missing_joint]') == 1
+
+
+@pytest.mark.ros
+def test_joint_order_and_extra_joints(ros_graph):
+    harness = Harness(ros_graph)
+    harness.send(joint_state(1.0, names=('gripper', 'joint2', 'joint1'),
+                             position=(9.0, Q[1], Q[0]), velocity=(9.0, 0.2, 0.1)))
+    harness.wait_effort(1)
+    np.testing.assert_allclose(harness.effort()[0], expected_total(Q, (0.1, 0.2), (0, 0)),
+                               atol=1e-12)
+
+
+@pytest.mark.ros
+def test_backward_stamp_and_gap_start_new_streams(ros_graph):
+    harness = Harness(ros_graph, '-p', 'max_gap:=0.5')
+    harness.send(joint_state(2.0), joint_state(2.01, velocity=(0.3, 0.2)),
+                 joint_state(1.0, velocity=(0.5, 0.5)),          # replay restarted
+                 joint_state(1.7, velocity=(0.9, 0.9)))          # gap of 0.7 s > max_gap
+    harness.wait_effort(4)
+    harness.wait_diagnostics(accepted=4, rejected=0, streams_started=3)
+    acc = harness.effort('feedforward_effort/acc')
+    assert acc[0] == [0.0, 0.0] and acc[2] == [0.0, 0.0] and acc[3] == [0.0, 0.0]
+    assert acc[1][0] != 0.0
+    assert harness.process.poll() is None
+
+
+@pytest.mark.ros
+def test_float64_multiarray_command_output(ros_graph):
+    harness = Harness(ros_graph, '-p', 'effort_command_topic:=effort_controller/commands',
+                      topics={'effort_controller/commands': Float64MultiArray})
+    harness.send(joint_state(1.0), joint_state(1.01, velocity=(0.2, 0.3)))
+    assert ros_graph.spin_until(
+        lambda: harness.collector.count('effort_controller/commands') == 2)
+    commands = [list(m.data) for m in harness.collector.messages['effort_controller/commands']]
+    harness.wait_effort(2)
+    assert commands == harness.effort()
+    np.testing.assert_allclose(commands[1], expected_total(Q, (0.2, 0.3), (10.0, 10.0)),
+                               atol=1e-9)
+
+
+def trajectory(t, points):
+    msg = JointTrajectory()
+    msg.header.stamp = stamp(t)
+    msg.joint_names = ['joint1', 'joint2']
+    msg.points = points
+    return msg
+
+
+@pytest.mark.ros
+def test_trajectory_input_uses_exact_accelerations_and_rejects_bad_points(ros_graph):
+    harness = Harness(ros_graph, '-p', 'input:=joint_trajectory')
+    good = JointTrajectoryPoint(positions=list(Q), velocities=[0.1, 0.2],
+                                accelerations=[0.5, -0.25])
+    no_acc = JointTrajectoryPoint(positions=list(Q), velocities=[0.1, 0.2])
+    harness.send(trajectory(1.0, [good]), trajectory(1.01, []), trajectory(1.02, [good, good]),
+                 trajectory(1.03, [no_acc]), trajectory(1.04, [good]))
+    harness.wait_effort(2)
+    harness.wait_diagnostics(accepted=2, rejected=3, **{'rejected.bad_point_count': 2,
+                                                        'rejected.missing_acceleration': 1})
+    for effort in harness.effort():
+        np.testing.assert_allclose(effort, expected_total(Q, (0.1, 0.2), (0.5, -0.25)),
+                                   atol=1e-12)
+
+
+@pytest.mark.ros
+@pytest.mark.parametrize('node, args, named', [
+    ('dynamics_node', ['-p', 'm1:=-1.0'], "'m1'"),
+    ('dynamics_node', ['-p', 'a2:=0.0'], "'a2'"),
+    ('dynamics_node', ['-p', 'input:=wrench'], "'input'"),
+    ('dynamics_node', ['-p', 'joint_names:=[a]'], "'joint_names'"),
+    ('trajectory_node', ['-p', 'case:=fig99'], 'fig99'),
+    ('trajectory_node', ['-p', 'rate:=0.0'], "'rate'"),
+    ('trajectory_node', ['-p', 'case:=fig22', '-p', 'duration:=3.0',
+                         '-p', 'average_speed:=1.0'], "'duration'"),
+    ('trajectory_node', [], "'case'"),
+])
+def test_bad_parameters_are_refused_at_start(node, args, named, ros_graph):
+    process = ros_graph.start(node, *args)
+    assert process.wait(30) == 2
+    output = process.output()
+    assert 'refused to start' in output and named in output, output
+    assert 'Traceback' not in output
