@@ -1,4 +1,5 @@
-"""Check the closed-form torque split (2.39)/(2.40) against independent references.
+"""
+Check the closed-form torque split (2.39)/(2.40) against independent references.
 
 References, none of which re-types the formulas of the module under test:
 
@@ -98,7 +99,8 @@ def _link1_body_inertia(params):
 
 
 def _energies(params, q, qd):
-    """Kinetic and potential energy for arrays of states (..., 2), from the kinematics only.
+    """
+    Kinetic and potential energy for arrays of states (..., 2), from the kinematics only.
 
     Velocities are exact directional derivatives of the forward kinematics, computed by the
     complex step ``f(q + i h qd)``. Link 2 is a thin uniform rod from joint 2 (at
@@ -155,7 +157,7 @@ def _momentum(params, q, qd):
 
 
 def _euler_lagrange(params, q, qd, qdd, step=1e-3):
-    """tau = d/dt(dL/dqd) - dL/dq along q(t) = q + qd t + qdd t^2/2, by finite differences."""
+    """Return d/dt(dL/dqd) - dL/dq along q(t) = q + qd t + qdd t^2/2, by finite differences."""
     q, qd, qdd = (np.asarray(v, dtype=float) for v in (q, qd, qdd))
     momentum_rate = sum(
         w * _momentum(params, q + qd * (k * step) + 0.5 * qdd * (k * step) ** 2,
@@ -335,16 +337,15 @@ def test_power_integrates_to_energy_change(case_name, name):
     params = PARAM_SETS[name]
     case = PAPER_CASES[case_name]
     for first_half in (True, False):
-        t, q, qd, qdd = _half_motion(case, first_half, 20001)
+        t, q, qd, qdd = _half_motion(case, first_half, 4001)
         total = torque_split(params, q, qd, qdd).total
         power = np.sum(total * qd, axis=-1)
         work = np.trapezoid(power, t)
         kinetic, potential = _energies(params, q[[0, -1]], qd[[0, -1]])
         energy = kinetic + potential
         change = energy[1] - energy[0]
-        scale = np.trapezoid(np.abs(power), t)
-        assert scale > 1e-3
-        assert_allclose(work, change, rtol=0, atol=1e-6 * scale)
+        assert abs(change) > 1e-3
+        assert_allclose(work, change, rtol=1e-6)
 
 
 def test_energy_balance_detects_a_wrong_torque():

@@ -69,8 +69,11 @@ def duration_from_speed(theta0, theta_f, peak_speed=None, average_speed=None) ->
     """
     if (peak_speed is None) == (average_speed is None):
         raise ValueError('give exactly one of peak_speed and average_speed')
-    travel = float(np.max(np.abs(_as_joint_vector('theta_f', theta_f)
-                                 - _as_joint_vector('theta0', theta0))))
+    theta0 = _as_joint_vector('theta0', theta0)
+    theta_f = _as_joint_vector('theta_f', theta_f)
+    if theta0.shape != theta_f.shape:
+        raise ValueError(f'theta0 has {theta0.size} joints but theta_f has {theta_f.size}')
+    travel = float(np.max(np.abs(theta_f - theta0)))
     speed = float(peak_speed if peak_speed is not None else average_speed)
     if not np.isfinite(speed) or speed <= 0.0:
         raise ValueError(f'speed must be a finite number > 0, got {speed!r}')

@@ -116,6 +116,17 @@ def load_robot_params(path: str, node_names=('dynamics_node',)) -> RobotParams:
     return robot_params_from_mapping(values, source=f'robot parameter file {path!r}')
 
 
+def yaml_float(value: float) -> str:
+    """Write ``value`` so that YAML 1.1 (PyYAML, rcl) reads it back as the same float."""
+    text = repr(float(value))
+    mantissa, _, exponent = text.partition('e')
+    if '.' not in mantissa:
+        mantissa += '.0'
+    if exponent and exponent[0] not in '+-':
+        exponent = '+' + exponent
+    return f'{mantissa}e{exponent}' if exponent else mantissa
+
+
 def dump_robot_params(params: RobotParams, path: Optional[str] = None,
                       comment: str = '') -> str:
     """Write params as a ROS 2 params file (``/**: ros__parameters:``); return the text."""
@@ -124,7 +135,7 @@ def dump_robot_params(params: RobotParams, path: Optional[str] = None,
         lines.append(f'# {line}' if line else '#')
     lines += ['/**:', '  ros__parameters:']
     for name in PARAMETER_DOCS:
-        lines.append(f'    {name}: {getattr(params, name)!r}  # {PARAMETER_DOCS[name]}')
+        lines.append(f'    {name}: {yaml_float(getattr(params, name))}  # {PARAMETER_DOCS[name]}')
     text = '\n'.join(lines) + '\n'
     if path is not None:
         with open(path, 'w', encoding='utf-8') as stream:
