@@ -10,3 +10,6 @@
     a2: 1.0                     # length of link 2 [m]
     g: 9.80665                  # gravitational acceleration along +z0 [m/s^2]
     link1_axial_inertia: 0.0    # [kg m^2]; 0 means m1 d1^2 / 3
+    payload_mass: 0.0           # point mass at the tip of link 2 [kg] (none in the paper)
+    payload_offset_x: 0.0       # its offset from the tip along x2 [m]
+    payload_offset_y: 0.0       # its offset from the tip along y2 [m]

@@ -32,8 +32,13 @@ PARAM_SETS = {
     'heavy_short': RobotParams(m1=3.2, m2=4.1, d1=0.75, a2=0.35, g=1.62),
     'light_long': RobotParams(m1=0.3, m2=0.45, d1=1.9, a2=2.2, g=9.80665,
                               link1_axial_inertia=1.7),
+    'tip_payload': RobotParams(payload_mass=0.2),
+    'offset_payload': RobotParams(m1=1.4, m2=0.8, d1=0.6, a2=0.9, payload_mass=1.3,
+                                  payload_offset_x=0.15, payload_offset_y=-0.25),
 }
 PARAM_IDS = list(PARAM_SETS)
+#: The paper's mechanism: no payload (its statements of section 2 are about these).
+NO_PAYLOAD_IDS = [n for n in PARAM_IDS if PARAM_SETS[n].payload_mass == 0.0]
 
 #: Complex step [-] for exact first derivatives of the forward kinematics.
 COMPLEX_STEP = 1e-30
@@ -134,7 +139,13 @@ def _energies(params, q, qd):
     kinetic1 = (0.5 * np.einsum('...i,ij,...j->...', omega, inertia1, omega)
                 + 0.5 * params.m1 * np.sum(com1_velocity ** 2, axis=-1))
     potential1 = -params.g * params.m1 * com1.real[..., 2]
-    return kinetic1 + kinetic2, potential1 + potential2
+    # Payload: a point mass at (payload_offset_x, payload_offset_y, 0) in frame 2 (the tip).
+    payload = np.einsum('...ij,j->...i', a02c, np.array(
+        [params.payload_offset_x, params.payload_offset_y, 0.0, 1.0]))
+    kinetic3 = 0.5 * params.payload_mass * np.sum(
+        (payload.imag[..., :3] / COMPLEX_STEP) ** 2, axis=-1)
+    potential3 = -params.g * params.payload_mass * payload.real[..., 2]
+    return kinetic1 + kinetic2 + kinetic3, potential1 + potential2 + potential3
 
 
 def _lagrangian(params, q, qd):
@@ -219,6 +230,14 @@ def _pinocchio_model(params):
         joint2,
         pin.Inertia(params.m2, np.array([params.a2 / 2.0, 0.0, 0.0]), np.diag([0.0, rod, rod])),
         pin.SE3.Identity())
+    if params.payload_mass > 0.0:
+        # Payload: a point mass at the payload offset from the tip (a2 along x of the frame).
+        model.appendBodyToJoint(
+            joint2,
+            pin.Inertia(params.payload_mass,
+                        np.array([params.a2 + params.payload_offset_x,
+                                  params.payload_offset_y, 0.0]), np.zeros((3, 3))),
+            pin.SE3.Identity())
     model.gravity.linear = np.array([0.0, 0.0, params.g])      # z0 points down
     return model
 
@@ -430,7 +449,7 @@ def test_shape_errors_raise_value_error(shapes):
 
 # --- f. the paper's own statements -------------------------------------------------------------
 
-@pytest.mark.parametrize('name', PARAM_IDS)
+@pytest.mark.parametrize('name', NO_PAYLOAD_IDS)
 def test_static_torques_as_the_paper_states(name):
     """At rest tau1 = 0, tau2 = m2 a2 g cos(theta2)/2: max at 0, zero at -90 deg."""
     params = PARAM_SETS[name]
@@ -445,7 +464,7 @@ def test_static_torques_as_the_paper_states(name):
     assert_allclose(hanging.total, [0.0, 0.0], atol=1e-12)
 
 
-@pytest.mark.parametrize('name', PARAM_IDS)
+@pytest.mark.parametrize('name', NO_PAYLOAD_IDS)
 def test_effective_inertias_as_the_paper_states(name):
     """J11 at theta2 = 0 is i1 + m2 a2^2/3; at theta2 = -90 deg only i1; J22 = m2 a2^2/3."""
     params = PARAM_SETS[name]

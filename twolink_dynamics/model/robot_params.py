@@ -15,6 +15,9 @@ PARAMETER_DOCS = {
     'g': 'gravitational acceleration along +z0 [m/s^2]',
     'link1_axial_inertia': ('moment of inertia of link 1 about the joint-1 axis [kg m^2]; '
                             '0 (default) means m1 d1^2 / 3 as in the paper'),
+    'payload_mass': 'point mass at the tip of link 2 [kg]; 0: no payload',
+    'payload_offset_x': 'payload position along x2 from the tip of link 2 [m]',
+    'payload_offset_y': 'payload position along y2 from the tip of link 2 [m]',
 }
 
 
@@ -32,6 +35,9 @@ class RobotParams:
     a2: float = 1.0
     g: float = 9.80665
     link1_axial_inertia: float = 0.0
+    payload_mass: float = 0.0
+    payload_offset_x: float = 0.0
+    payload_offset_y: float = 0.0
 
     def __post_init__(self):
         for f in fields(self):
@@ -51,6 +57,9 @@ class RobotParams:
                     f'got {getattr(self, name)!r}')
         if self.g < 0.0:
             raise RobotParamsError(f"robot parameter 'g' must be >= 0, got {self.g!r}")
+        if self.payload_mass < 0.0:
+            raise RobotParamsError(
+                f"robot parameter 'payload_mass' must be >= 0, got {self.payload_mass!r}")
         if self.link1_axial_inertia < 0.0:
             raise RobotParamsError(
                 "robot parameter 'link1_axial_inertia' must be >= 0 "
@@ -62,6 +71,16 @@ class RobotParams:
         if self.link1_axial_inertia > 0.0:
             return self.link1_axial_inertia
         return self.m1 * self.d1 ** 2 / 3.0
+
+    @property
+    def payload_radius(self) -> float:
+        """Distance of the payload from the joint-2 axis [m]."""
+        return math.hypot(self.a2 + self.payload_offset_x, self.payload_offset_y)
+
+    @property
+    def payload_angle(self) -> float:
+        """Angle of the payload from the x2 axis, seen from joint 2 [rad]."""
+        return math.atan2(self.payload_offset_y, self.a2 + self.payload_offset_x)
 
     def as_dict(self) -> dict:
         return asdict(self)
