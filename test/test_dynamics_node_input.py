@@ -173,6 +173,28 @@ def test_float64_multiarray_command_output(ros_graph):
                                atol=1e-9)
 
 
+@pytest.mark.ros
+def test_joint_trajectory_feedforward_output(ros_graph):
+    harness = Harness(ros_graph, '-p', 'trajectory_output_topic:=feedforward_trajectory',
+                      topics={'feedforward_trajectory': JointTrajectory})
+    harness.send(joint_state(1.0, names=('joint2', 'joint1'), position=(Q[1], Q[0]),
+                             velocity=(0.2, 0.1)),
+                 joint_state(1.01, names=('joint2', 'joint1'), position=(Q[1], Q[0]),
+                             velocity=(0.3, 0.2)))
+    assert ros_graph.spin_until(lambda: harness.collector.count('feedforward_trajectory') == 2)
+    harness.wait_effort(2)
+    for msg, effort in zip(harness.collector.messages['feedforward_trajectory'],
+                           harness.effort()):
+        assert list(msg.joint_names) == ['joint1', 'joint2'] and len(msg.points) == 1
+        assert list(msg.points[0].effort) == effort
+        assert list(msg.points[0].positions) == list(Q)
+    last = harness.collector.messages['feedforward_trajectory'][1]
+    np.testing.assert_allclose(last.points[0].velocities, [0.2, 0.3])
+    np.testing.assert_allclose(last.points[0].accelerations, [10.0, 10.0], atol=1e-9)
+    np.testing.assert_allclose(last.points[0].effort,
+                               expected_total(Q, (0.2, 0.3), (10.0, 10.0)), atol=1e-9)
+
+
 def trajectory(t, points):
     msg = JointTrajectory()
     msg.header.stamp = stamp(t)

@@ -6,7 +6,7 @@ from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from rclpy.node import Node
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray
-from trajectory_msgs.msg import JointTrajectory
+from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
 
 from ..model.setpoint_stream import REJECT_REASONS, Rejected, SetpointStream
 from ..model.torque_split import PARTS, torque_split_one
@@ -45,6 +45,10 @@ class DynamicsNode(Node):
         self.command_topic = declare(
             self, 'effort_command_topic', '',
             'if set, also publish TOTAL as std_msgs/Float64MultiArray in joint order here')
+        self.trajectory_topic = declare(
+            self, 'trajectory_output_topic', '',
+            'if set, also publish each sample as trajectory_msgs/JointTrajectory (one point: '
+            'positions, velocities, accelerations, effort = TOTAL) here')
         period = declare(self, 'diagnostics_period', 1.0,
                          'period of the /diagnostics report [s]', 0.01, 3600.0)
         log_period = declare(self, 'error_log_period', 1.0,
@@ -65,6 +69,9 @@ class DynamicsNode(Node):
         self.command_publisher = (
             self.create_publisher(Float64MultiArray, self.command_topic, STREAM_QOS)
             if self.command_topic else None)
+        self.trajectory_publisher = (
+            self.create_publisher(JointTrajectory, self.trajectory_topic, STREAM_QOS)
+            if self.trajectory_topic else None)
         self.diagnostics_publisher = self.create_publisher(
             DiagnosticArray, '/diagnostics', DIAGNOSTICS_QOS)
         if self.input == 'joint_states':
@@ -133,6 +140,12 @@ class DynamicsNode(Node):
             self.publishers_by_part[part].publish(msg)
         if self.command_publisher is not None:
             self.command_publisher.publish(Float64MultiArray(data=list(total)))
+        if self.trajectory_publisher is not None:
+            point = JointTrajectoryPoint(
+                positions=list(sample.q), velocities=list(sample.qd),
+                accelerations=list(sample.qdd), effort=list(total))
+            self.trajectory_publisher.publish(JointTrajectory(
+                header=header, joint_names=self.joint_names, points=[point]))
 
     def publish_diagnostics(self):
         now = time.monotonic()
