@@ -38,7 +38,14 @@ setup(
         'console_scripts': [
             'trajectory_node = twolink_dynamics.nodes.trajectory_node:main',
             'dynamics_node = twolink_dynamics.nodes.dynamics_node:main',
+            'bag_recorder = twolink_dynamics.nodes.bag_recorder:main',
+            'bag_player = twolink_dynamics.nodes.bag_player:main',
             'run_case = twolink_dynamics.tools.run_case:main',
+            'bag_tools = twolink_dynamics.tools.bag_tools:main',
+            'make_reference_bags = twolink_dynamics.tools.make_reference_bags:main',
+            'check_model = twolink_dynamics.tools.check_model:main',
+            'plot_bags = twolink_dynamics.tools.plot_bags:main',
+            'report = twolink_dynamics.tools.report:main',
         ],
     },
 )

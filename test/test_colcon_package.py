@@ -15,7 +15,8 @@ import pytest
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 PACKAGE_FILES = ['package.xml', 'setup.py', 'setup.cfg', 'pytest.ini', 'README.md',
                  'resource', 'twolink_dynamics', 'config', 'test']
-EXECUTABLES = ['trajectory_node', 'dynamics_node', 'run_case']
+EXECUTABLES = ['trajectory_node', 'dynamics_node', 'bag_recorder', 'bag_player', 'run_case',
+               'bag_tools', 'make_reference_bags']
 
 
 def colcon(workspace, *args):

@@ -1,9 +1,12 @@
 """Running a node: executor choice, clean exit on Ctrl-C, clear errors for bad parameters."""
 
+import signal
 import sys
+import time
 
 import rclpy
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+from rclpy.signals import SignalHandlerOptions
 
 from .params import ParameterError
 
@@ -24,7 +27,9 @@ def run_node(node_class, args=None):
     """
     Create ``node_class`` and spin it until it finishes or is interrupted; return exit code.
 
-    A node may set ``node.done`` (a Future) to end the spin, and ``node.exit_code``.
+    A node may set ``node.done`` (a Future) to end the spin, and ``node.exit_code``;
+    ``node.close()``, if it exists, runs at the end whatever ended the spin (SIGINT and
+    SIGTERM end it cleanly).
     """
     rclpy.init(args=args)
     node = None
@@ -37,14 +42,58 @@ def run_node(node_class, args=None):
         executor = make_executor(node.executor_kind)
         executor.add_node(node)
         done = getattr(node, 'done', None)
-        if done is not None:
-            executor.spin_until_future_complete(done)
-        else:
-            executor.spin()
+        try:
+            if done is not None:
+                executor.spin_until_future_complete(done)
+            else:
+                executor.spin()
+        except (KeyboardInterrupt, ExternalShutdownException):
+            pass
+        close = getattr(node, 'close', None)
+        if close is not None:
+            close()
         return getattr(node, 'exit_code', 0)
-    except (KeyboardInterrupt, ExternalShutdownException):
-        return 0
     finally:
+        if node is not None:
+            node.destroy_node()
+        if rclpy.ok():
+            rclpy.shutdown()
+
+
+def run_draining_node(node_class, args=None, quiet_period=0.3):
+    """
+    Like :func:`run_node`, but SIGINT/SIGTERM first drain what has already arrived.
+
+    Messages the middleware has accepted (and acknowledged) but whose callbacks have not run
+    yet are processed before ``node.close()``: the executor spins until ``node.activity()``
+    stops changing for ``quiet_period`` seconds (at most 5 s).
+    """
+    rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
+    stop = []
+    previous = {sig: signal.signal(sig, lambda signum, _frame: stop.append(signum))
+                for sig in (signal.SIGINT, signal.SIGTERM)}
+    node = None
+    try:
+        try:
+            node = node_class()
+        except ParameterError as exc:
+            print(f'[{node_class.NODE_NAME}] refused to start: {exc}', file=sys.stderr)
+            return 2
+        executor = make_executor(node.executor_kind)
+        executor.add_node(node)
+        while not stop and node.exit_code == 0:
+            executor.spin_once(timeout_sec=0.1)
+        last, quiet_since = node.activity(), time.monotonic()
+        deadline = quiet_since + 5.0
+        while time.monotonic() - quiet_since < quiet_period and time.monotonic() < deadline:
+            executor.spin_once(timeout_sec=0.05)
+            if node.activity() != last:
+                last, quiet_since = node.activity(), time.monotonic()
+        node.close()
+        return node.exit_code
+    finally:
+        for sig, handler in previous.items():
+            signal.signal(sig, handler)
         if node is not None:
             node.destroy_node()
         if rclpy.ok():

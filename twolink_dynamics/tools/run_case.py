@@ -16,6 +16,8 @@ from typing import NamedTuple
 import rclpy
 from rclpy.executors import SingleThreadedExecutor
 
+from ..bag.reader import BagReader
+from ..bag.typestore import BagError
 from ..config_paths import case_file, robot_file
 from ..model.bang_bang_profile import sample_count
 from ..model.paper_cases import PAPER_CASES
@@ -27,6 +29,7 @@ from ..ros.processes import isolated_env, ProcessGroup, wait_until
 
 DYNAMICS = 'twolink_dynamics.nodes.dynamics_node'
 TRAJECTORY = 'twolink_dynamics.nodes.trajectory_node'
+RECORDER = 'twolink_dynamics.nodes.bag_recorder'
 
 
 class RunError(RuntimeError):
@@ -49,61 +52,107 @@ def default_domain_id():
     return 100 + os.getpid() % 100
 
 
+def _recorder_subscribed(node, topics):
+    """Tell whether bag_recorder's subscriptions to all ``topics`` are in the graph."""
+    return all(any(info.node_name == 'bag_recorder'
+                   for info in node.get_subscriptions_info_by_topic(topic))
+               for topic in topics)
+
+
 def run_case(case, robot_path, rate=100.0, input_topic='joint_states', domain_id=None,
-             log_dir=None, timeout=60.0, extra_trajectory_args=(), extra_dynamics_args=()):
-    """Run one case end to end; return a CaseRun with every message received."""
+             log_dir=None, timeout=60.0, bag=None, storage='mcap', overwrite=False,
+             progress=None):
+    """
+    Run one case end to end; return a CaseRun with every message received.
+
+    With ``bag`` (a directory), a bag_recorder process records the run there, and the run
+    fails unless the bag holds every message the in-process collector received.
+    """
     domain_id = default_domain_id() if domain_id is None else domain_id
     env = isolated_env(domain_id)
     log_dir = log_dir or tempfile.mkdtemp(prefix=f'twolink_{case}_')
-    duration = PAPER_CASES[case].duration if case in PAPER_CASES else None
+    case_params = case_file(case)
+    duration = PAPER_CASES[case].duration
+    expected = sample_count(duration, rate) + 1
+    feedforward_topics = list(PART_TOPICS.values())
     context = rclpy.Context()
     rclpy.init(context=context, domain_id=domain_id)
     executor = SingleThreadedExecutor(context=context)
     collector = None
+
+    def spin_until(predicate, seconds):
+        return wait_until(predicate, seconds, executor.spin_once)
+
     try:
         collector = Collector(name=f'twolink_run_collector_{os.getpid()}', context=context)
         executor.add_node(collector)
         with ProcessGroup(env, log_dir) as group:
+            recorder = None
+            if bag is not None:
+                recorder = group.start(RECORDER, [
+                    '--params-file', robot_path, '--params-file', case_params,
+                    '-p', f'rate:={float(rate)}', '-p', f'input:={input_topic}',
+                    '-p', f'output:={bag}', '-p', f'storage:={storage}',
+                    '-p', f'overwrite:={str(bool(overwrite)).lower()}'])
             dynamics = group.start(DYNAMICS, [
-                '--params-file', robot_path, '-p', f'input:={input_topic}',
-                *extra_dynamics_args])
-            feedforward_topics = list(PART_TOPICS.values())
-            if not wait_until(lambda: collector.publishers_matched(feedforward_topics),
-                              timeout, executor.spin_once):
-                raise RunError(f'{case}: dynamics_node did not come up:\n{dynamics.output()}')
+                '--params-file', robot_path, '-p', f'input:={input_topic}'])
+            recorder_ready = (lambda: True) if recorder is None else (
+                lambda: _recorder_subscribed(collector, feedforward_topics + ['/diagnostics']))
+            if not spin_until(lambda: collector.publishers_matched(feedforward_topics)
+                              and recorder_ready(), timeout):
+                for process in (dynamics, recorder):
+                    if process is not None and process.poll() is not None:
+                        raise RunError(f'{case}: {process.name} failed:\n{process.output()}')
+                raise RunError(f'{case}: dynamics_node/bag_recorder did not come up')
+            listeners = 1 + (recorder is not None)  # the collector, the recorder
+            dynamics_on_states = input_topic == 'joint_states'
             trajectory = group.start(TRAJECTORY, [
-                '--params-file', case_file(case) if case in PAPER_CASES else robot_path,
-                '-p', f'rate:={float(rate)}',
-                '-p', 'wait_for_subscribers:=2' if input_topic == 'joint_states'
-                else 'wait_for_subscribers:=1',
-                '-p', 'wait_for_trajectory_subscribers:='
-                + ('1' if input_topic == 'joint_states' else '2'),
-                *extra_trajectory_args])
-            expected = sample_count(duration, rate) + 1 if duration else None
-            if not wait_until(lambda: trajectory.poll() is not None, timeout + (duration or 0),
-                              executor.spin_once):
+                '--params-file', case_params, '-p', f'rate:={float(rate)}',
+                '-p', f'wait_for_subscribers:={listeners + dynamics_on_states}',
+                '-p', f'wait_for_trajectory_subscribers:={listeners + (not dynamics_on_states)}'])
+
+            def finished():
+                if progress is not None:
+                    progress(collector.count('feedforward_effort'), expected)
+                return trajectory.poll() is not None
+            if not spin_until(finished, timeout + duration):
                 raise RunError(f'{case}: trajectory_node did not finish in time')
             if trajectory.poll() != 0:
                 raise RunError(f'{case}: trajectory_node failed (exit {trajectory.poll()}):\n'
                                f'{trajectory.output()}')
-            complete = wait_until(
-                lambda: all(collector.count(t) >= expected for t in feedforward_topics),
-                10.0, executor.spin_once)
-            # Let a final diagnostics report arrive, then end the dynamics node.
-            wait_until(lambda: False, 1.2, executor.spin_once)
-            if dynamics.poll() is not None:
-                raise RunError(f'{case}: dynamics_node died:\n{dynamics.output()}')
+            complete = spin_until(
+                lambda: all(collector.count(t) >= expected for t in feedforward_topics), 10.0)
+            # Let a final diagnostics report arrive, then end the nodes.
+            spin_until(lambda: False, 1.2)
+            for process in (dynamics, recorder):
+                if process is not None and process.poll() is not None:
+                    raise RunError(f'{case}: {process.name} died:\n{process.output()}')
+            if recorder is not None and recorder.stop() != 0:
+                raise RunError(f'{case}: bag_recorder failed:\n{recorder.output()}')
         counts = {t: collector.count(t) for t in collector.messages}
         if not complete:
             raise RunError(f'{case}: expected {expected} samples per feedforward topic, '
                            f'received {counts}')
+        if bag is not None:
+            _check_bag_counts(case, bag, counts)
         return CaseRun(case, expected, {t: list(m) for t, m in collector.messages.items()},
-                       {'case': case, 'rate': rate, 'input': input_topic})
+                       {'case': case, 'rate': rate, 'input': input_topic, 'bag': bag})
     finally:
         if collector is not None:
             collector.destroy_node()
         executor.shutdown()
         rclpy.shutdown(context=context)
+
+
+def _check_bag_counts(case, bag, counts):
+    """Fail unless the bag holds as many messages as the collector got on every data topic."""
+    with BagReader(bag) as reader:
+        in_bag = {name.lstrip('/'): topic.message_count for name, topic in reader.topics.items()}
+    lost = {t: (n, in_bag.get(t.lstrip('/'), 0)) for t, n in counts.items()
+            if t != '/diagnostics' and in_bag.get(t.lstrip('/'), 0) != n}
+    if lost:
+        raise RunError(f'{case}: bag {bag} disagrees with what was received '
+                       f'(received, recorded): {lost}')
 
 
 def peak_table(run: CaseRun, joint_names=('joint1', 'joint2')):
@@ -127,8 +176,9 @@ def format_peak_table(run: CaseRun, joint_names=('joint1', 'joint2')):
 
 def parse_args(argv):
     parser = argparse.ArgumentParser(
-        prog='run_case', description='Run paper cases through trajectory_node and '
-        'dynamics_node (separate processes, isolated graph) and print peak torques.')
+        prog='run_case', description='Run paper cases through trajectory_node, dynamics_node '
+        'and bag_recorder (separate processes, isolated graph), record each to a bag and '
+        'print peak torques.')
     parser.add_argument('cases', nargs='*', metavar='CASE',
                         help=f'paper cases to run (default: all of {", ".join(PAPER_CASES)})')
     parser.add_argument('--robot', default=None,
@@ -136,6 +186,12 @@ def parse_args(argv):
     parser.add_argument('--rate', type=float, default=100.0, help='setpoint rate [Hz]')
     parser.add_argument('--input', choices=('joint_states', 'joint_trajectory'),
                         default='joint_states', help='dynamics_node input topic')
+    parser.add_argument('--output', default=None,
+                        help='folder for the bags, one per case (default: runs/<date-time>)')
+    parser.add_argument('--no-record', action='store_true', help='do not record bags')
+    parser.add_argument('--storage', choices=('mcap', 'sqlite3'), default='mcap')
+    parser.add_argument('--overwrite', action='store_true',
+                        help='replace bags already in the output folder')
     parser.add_argument('--domain-id', type=int, default=None,
                         help='ROS_DOMAIN_ID of the run graph (default: $ROS_DOMAIN_ID, else '
                         'one derived from the process id)')
@@ -149,6 +205,20 @@ def parse_args(argv):
     return args
 
 
+def progress_bar(label):
+    """Return a callback drawing ``label [#####.....] k/n`` on one terminal line."""
+    interactive = sys.stdout.isatty()
+    shown = [-1]
+
+    def draw(done, total):
+        filled = int(30 * min(done, total) / max(total, 1))
+        if interactive and filled != shown[0]:
+            shown[0] = filled
+            print(f'\r{label} [{"#" * filled}{"." * (30 - filled)}] {done}/{total}', end='',
+                  flush=True)
+    return draw
+
+
 def main(argv=None):
     args = parse_args(sys.argv[1:] if argv is None else argv)
     robot_path = args.robot or robot_file()
@@ -158,17 +228,28 @@ def main(argv=None):
         print(f'run_case: {exc}', file=sys.stderr)
         return 2
     cases = args.cases or list(PAPER_CASES)
+    output = None
+    if not args.no_record:
+        output = args.output or os.path.join('runs', time.strftime('%Y%m%d-%H%M%S'))
+        os.makedirs(output, exist_ok=True)
     print(f'robot {robot_path}: {robot} (the paper gives no numbers: assumed values)')
     for i, case in enumerate(cases, 1):
         started = time.monotonic()
-        print(f'[{i}/{len(cases)}] {case} ...', flush=True)
+        label = f'[{i}/{len(cases)}] {case}'
+        print(f'{label} ...', flush=True)
+        bag = None if output is None else os.path.join(output, case)
         try:
             run = run_case(case, robot_path, args.rate, args.input, args.domain_id,
-                           args.log_dir)
-        except RunError as exc:
-            print(f'run_case: {exc}', file=sys.stderr)
+                           args.log_dir, bag=bag, storage=args.storage,
+                           overwrite=args.overwrite, progress=progress_bar(label))
+        except (RunError, BagError) as exc:
+            print(f'\nrun_case: {exc}', file=sys.stderr)
             return 1
-        print(format_peak_table(run), f'\n  ({time.monotonic() - started:.1f} s)', flush=True)
+        if sys.stdout.isatty():
+            print()
+        recorded = f', recorded to {bag}' if bag else ''
+        print(format_peak_table(run), f'\n  ({time.monotonic() - started:.1f} s{recorded})',
+              flush=True)
     return 0
 
 

@@ -1,0 +1,335 @@
+"""
+Figures of a run's bag, drawn like the paper's: torque parts vs angle and vs time, motion.
+
+:func:`load_run` reads a bag into :class:`RunData`; :func:`torque_vs_time`,
+:func:`torque_vs_angle` and :func:`motion_vs_time` return matplotlib ``Figure`` objects (Agg,
+no display, no pyplot state), so the drawn data can be read back with
+``fig.axes[0].get_lines()[i].get_xdata()`` / ``get_ydata()``.  :func:`figure_plan` lists
+every figure of a run with a file name that carries the paper's figure number where the
+paper has that figure (``fig22_tau1_vs_theta1.png``); the others are named
+``run-<case>_...`` (or ``<bag>_...`` for a bag that names no paper case).
+"""
+
+import json
+import math
+import os
+from typing import NamedTuple, Optional
+
+import matplotlib
+matplotlib.use('Agg')
+from matplotlib.figure import Figure  # noqa: E402  (after the backend is chosen)
+import numpy as np  # noqa: E402,I100
+
+from ..bag.reader import BagReader  # noqa: E402
+from ..bag.writer import is_bag_dir  # noqa: E402
+from ..model.paper_cases import PAPER_CASES  # noqa: E402
+from ..model.torque_split import PART_LABELS, PARTS  # noqa: E402
+
+__all__ = ['FigureSpec', 'RunData', 'draw', 'figure_plan', 'find_bags', 'load_run',
+           'motion_vs_time',
+           'robot_text', 'save_figures', 'torque_vs_angle', 'torque_vs_time']
+
+PARAMETERS_KEY = 'twolink_dynamics.parameters'
+SETPOINT_TOPICS = ('/joint_setpoints', '/joint_states')
+TRAJECTORY_TOPIC = '/joint_setpoint_trajectory'
+TORQUE_TOPICS = {'total': '/feedforward_effort', 'acc': '/feedforward_effort/acc',
+                 'cent': '/feedforward_effort/cent', 'cor': '/feedforward_effort/cor',
+                 'grv': '/feedforward_effort/grv'}
+#: Part -> line colour (TOTAL drawn thick and black, as the eye looks for it first).
+COLOURS = {'acc': 'tab:blue', 'cent': 'tab:orange', 'cor': 'tab:green', 'grv': 'tab:red',
+           'total': 'black'}
+#: Default figure size: 640 x 480 pixels at 80 dpi.
+FIGSIZE = (8.0, 6.0)
+DPI = 80
+
+_MOTION = {
+    'position': ('theta', r'$\theta_{j}$ [deg]', 'joint angle'),
+    'velocity': ('qd', r'$\dot\theta_{j}$ [deg/s]', 'joint velocity'),
+    'acceleration': ('qdd', r'$\ddot\theta_{j}$ [deg/s$^2$]', 'joint acceleration'),
+}
+
+# Paper figure numbers: case -> {(kind, joint index): figure}.  kind: 'angle' (torque vs the
+# moving joint's angle), 'time' (torque vs t), or a motion quantity.  Figs. 7-9 follow the
+# text's order "acceleration, velocity, displacement".
+PAPER_FIGURES = {
+    'fig05': {('angle', 1): 5, ('time', 1): 6, ('acceleration', 1): 7, ('velocity', 1): 8,
+              ('position', 1): 9},
+    'fig26': {('angle', 0): 26, ('time', 1): 27},
+    'fig36': {('angle', 0): 36, ('time', 0): 37, ('time', 1): 38},
+}
+for _n in (10, 13, 16, 19):
+    PAPER_FIGURES[f'fig{_n:02d}'] = {('angle', 0): _n, ('time', 0): _n + 1, ('time', 1): _n + 2}
+for _n in (22, 28, 32):
+    PAPER_FIGURES[f'fig{_n:02d}'] = {('angle', 0): _n, ('time', 0): _n + 1, ('angle', 1): _n + 2,
+                                     ('time', 1): _n + 3}
+
+
+class RunData(NamedTuple):
+    """
+    Joint data of one bag, in SI units, joints in the order of the setpoint messages.
+
+    ``t`` [s] and ``q`` / ``qd`` / ``qdd`` (N, 2) are the setpoints (``qdd`` from the
+    trajectory topic's accelerations when recorded, else the backward difference of the
+    velocity); ``torque_t`` [s] and ``torques`` (part -> (M, 2) [N m]) the feedforward.  Time
+    zero is the first setpoint's header stamp.
+    """
+
+    path: str
+    name: str
+    case: Optional[str]
+    parameters: dict
+    joint_names: list
+    t: np.ndarray
+    q: np.ndarray
+    qd: np.ndarray
+    qdd: np.ndarray
+    torque_t: np.ndarray
+    torques: dict
+
+    @property
+    def moving_joint(self) -> int:
+        """Index of the joint the paper plots torques against (largest travel; joint 1 on ties)."""
+        if self.case in PAPER_CASES:
+            return PAPER_CASES[self.case].moving_joint
+        if len(self.q) == 0:
+            return 0
+        travel = np.abs(self.q[-1] - self.q[0])
+        return 0 if travel[0] >= travel[1] - 1e-12 else 1
+
+    def torque_angles(self, joint: int) -> np.ndarray:
+        """Return the angle [rad] of ``joint`` at each torque sample (interpolated on stamps)."""
+        if len(self.t) == 0:
+            return np.full(len(self.torque_t), math.nan)
+        return np.interp(self.torque_t, self.t, self.q[:, joint])
+
+
+def _stamp_ns(msg):
+    return int(msg.header.stamp.sec) * 1_000_000_000 + int(msg.header.stamp.nanosec)
+
+
+def _by_name(names, values, joint_names):
+    values = np.asarray(values, dtype=float)
+    row = np.full(len(joint_names), math.nan)
+    if len(values) != len(names):
+        return row
+    index = {n: i for i, n in enumerate(names)}
+    for k, joint in enumerate(joint_names):
+        if joint in index:
+            row[k] = values[index[joint]]
+    return row
+
+
+def load_run(path) -> RunData:
+    """Read the setpoints and feedforward torques of the bag at ``path``; raises BagError."""
+    with BagReader(path) as reader:
+        custom = reader.custom_data
+        try:
+            parameters = json.loads(custom.get(PARAMETERS_KEY, '{}'))
+        except ValueError:
+            parameters = {}
+        if not isinstance(parameters, dict):
+            parameters = {}
+        setpoint_topic = next((t for t in SETPOINT_TOPICS if t in reader.topics), None)
+        wanted = [t for t in [setpoint_topic, TRAJECTORY_TOPIC, *TORQUE_TOPICS.values()]
+                  if t is not None and t in reader.topics]
+        joint_names = None
+        setpoints, accelerations, torques = [], {}, {p: [] for p in TORQUE_TOPICS}
+        topic_part = {v: k for k, v in TORQUE_TOPICS.items()}
+        for message in (reader.messages(wanted) if wanted else ()):
+            msg = message.msg
+            if message.topic == TRAJECTORY_TOPIC:
+                if msg.points and len(msg.points[0].accelerations):
+                    accelerations[_stamp_ns(msg)] = (list(msg.joint_names),
+                                                     msg.points[0].accelerations)
+                continue
+            if joint_names is None:
+                joint_names = list(msg.name)[:2]
+            if message.topic == setpoint_topic:
+                setpoints.append((_stamp_ns(msg), _by_name(msg.name, msg.position, joint_names),
+                                  _by_name(msg.name, msg.velocity, joint_names)))
+            else:
+                torques[topic_part[message.topic]].append(
+                    (_stamp_ns(msg), _by_name(msg.name, msg.effort, joint_names)))
+    joint_names = joint_names or ['joint1', 'joint2']
+    setpoints.sort(key=lambda s: s[0])
+    stamps = np.array([s[0] for s in setpoints], dtype=np.int64)
+    starts = [s[0] for s in setpoints] or [v[0][0] for v in torques.values() if v] or [0]
+    t0 = min(starts) if not setpoints else setpoints[0][0]
+    t = (stamps - t0) * 1e-9
+    q = np.array([s[1] for s in setpoints]).reshape(-1, len(joint_names))
+    qd = np.array([s[2] for s in setpoints]).reshape(-1, len(joint_names))
+    if setpoints and all(s[0] in accelerations for s in setpoints):
+        qdd = np.array([_by_name(*accelerations[s[0]], joint_names) for s in setpoints])
+    else:
+        qdd = np.zeros_like(qd)
+        if len(t) > 1:
+            dt = np.diff(t)[:, None]
+            qdd[1:] = np.divide(np.diff(qd, axis=0), dt, out=np.zeros_like(qd[1:]),
+                                where=dt > 0)
+    parts, torque_t = {}, None
+    for part in PARTS:
+        samples = sorted(torques.get(part, ()), key=lambda s: s[0])
+        if not samples:
+            continue
+        times = (np.array([s[0] for s in samples], dtype=np.int64) - t0) * 1e-9
+        if torque_t is None:
+            torque_t = times
+        values = np.array([s[1] for s in samples]).reshape(-1, len(joint_names))
+        if len(times) != len(torque_t) or np.any(times != torque_t):
+            # A part recorded on other stamps than TOTAL: put it on TOTAL's stamps.
+            values = np.column_stack([np.interp(torque_t, times, values[:, k])
+                                      for k in range(values.shape[1])])
+        parts[part] = values
+    name = os.path.basename(os.path.normpath(str(path)))
+    case = parameters.get('case')
+    return RunData(str(path), name, case if isinstance(case, str) else None, parameters,
+                   joint_names, t, q, qd, qdd,
+                   torque_t if torque_t is not None else np.zeros(0), parts)
+
+
+def robot_text(parameters: dict) -> str:
+    """Return one line naming the robot parameters a bag recorded (or saying they are missing)."""
+    names = ('m1', 'm2', 'd1', 'a2', 'g')
+    if not all(isinstance(parameters.get(n), (int, float)) for n in names):
+        return 'robot parameters not recorded in the bag'
+    p = parameters
+    i1 = p.get('link1_axial_inertia') or p['m1'] * p['d1'] ** 2 / 3.0
+    text = (f'm1 = {p["m1"]:g} kg, m2 = {p["m2"]:g} kg, d1 = {p["d1"]:g} m, '
+            f'a2 = {p["a2"]:g} m, g = {p["g"]:g} m/s², I1 = {i1:.4g} kg m²')
+    if p.get('payload_mass'):
+        text += f', payload {p["payload_mass"]:g} kg'
+    if isinstance(p.get('rate'), (int, float)):
+        text += f', {p["rate"]:g} Hz'
+    return text
+
+
+def _case_text(run: RunData) -> str:
+    if run.case in PAPER_CASES:
+        return f'{run.case} (paper Figs. {PAPER_CASES[run.case].figures})'
+    return run.case or run.name
+
+
+def _new_figure(run: RunData, what: str, figure_number=None):
+    fig = Figure(figsize=FIGSIZE, dpi=DPI)
+    ax = fig.add_subplot(1, 1, 1)
+    paper = f' - cf. paper Fig. {figure_number}' if figure_number else ''
+    ax.set_title(f'{_case_text(run)}: {what}{paper}\n{robot_text(run.parameters)}',
+                 fontsize=9)
+    ax.grid(True, alpha=0.3)
+    return fig, ax
+
+
+def _torque_lines(ax, x, run: RunData, joint: int):
+    for part in PARTS:
+        if part in run.torques:
+            ax.plot(x, run.torques[part][:, joint], label=PART_LABELS[part],
+                    color=COLOURS[part], linewidth=2.0 if part == 'total' else 1.2)
+    ax.set_ylabel(rf'$\tau_{joint + 1}$ [N·m]')
+    ax.legend(loc='best', fontsize=8)
+
+
+def torque_vs_time(run: RunData, joint: int, figure_number=None) -> Figure:
+    """Return the figure of joint ``joint``'s torque parts (ACC ... TOTAL) against time."""
+    fig, ax = _new_figure(run, f'tau{joint + 1} vs t', figure_number)
+    _torque_lines(ax, run.torque_t, run, joint)
+    ax.set_xlabel('t [s]')
+    return fig
+
+
+def torque_vs_angle(run: RunData, joint: int, angle_joint=None, figure_number=None) -> Figure:
+    """Return the figure of joint ``joint``'s torque parts against a joint angle [deg]."""
+    angle_joint = run.moving_joint if angle_joint is None else angle_joint
+    fig, ax = _new_figure(run, f'tau{joint + 1} vs theta{angle_joint + 1}', figure_number)
+    _torque_lines(ax, np.degrees(run.torque_angles(angle_joint)), run, joint)
+    ax.set_xlabel(rf'$\theta_{angle_joint + 1}$ [deg]')
+    return fig
+
+
+def motion_vs_time(run: RunData, joint: int, quantity: str, figure_number=None) -> Figure:
+    """Return the figure of a joint's angle, velocity or acceleration (degrees) against time."""
+    if quantity not in _MOTION:
+        raise ValueError(f'quantity must be one of {", ".join(_MOTION)}, got {quantity!r}')
+    short, label, what = _MOTION[quantity]
+    values = {'position': run.q, 'velocity': run.qd, 'acceleration': run.qdd}[quantity]
+    fig, ax = _new_figure(run, f'{what} {short}{joint + 1} vs t', figure_number)
+    ax.plot(run.t, np.degrees(values[:, joint]), color='tab:blue',
+            label=f'{short}{joint + 1}')
+    ax.set_xlabel('t [s]')
+    ax.set_ylabel(label.format(j=joint + 1))
+    ax.legend(loc='best', fontsize=8)
+    return fig
+
+
+class FigureSpec(NamedTuple):
+    """One figure of a run: file name, kind ('angle', 'time' or a motion quantity), joint."""
+
+    filename: str
+    kind: str
+    joint: int
+    paper_figure: Optional[int]
+
+
+def figure_plan(run: RunData) -> list:
+    """Return the :class:`FigureSpec` of every figure of ``run``, paper figures first."""
+    numbers = PAPER_FIGURES.get(run.case, {})
+    moving = run.moving_joint
+    specs = []
+    for joint in range(2):
+        stems = {'angle': f'tau{joint + 1}_vs_theta{moving + 1}',
+                 'time': f'tau{joint + 1}_vs_t',
+                 'position': f'theta{joint + 1}_vs_t',
+                 'velocity': f'qd{joint + 1}_vs_t',
+                 'acceleration': f'qdd{joint + 1}_vs_t'}
+        for kind, stem in stems.items():
+            if kind in ('angle', 'time') and not run.torques:
+                continue
+            number = numbers.get((kind, joint))
+            if number is not None:
+                prefix = f'fig{number:02d}_'
+            elif run.case in PAPER_CASES:
+                prefix = f'run-{run.case}_'
+            else:
+                prefix = f'{run.name}_'
+            specs.append(FigureSpec(prefix + stem + '.png', kind, joint, number))
+    specs.sort(key=lambda s: (s.paper_figure is None, s.paper_figure or 0, s.filename))
+    return specs
+
+
+def draw(run: RunData, spec: FigureSpec) -> Figure:
+    """Return the figure ``spec`` of ``run``."""
+    if spec.kind == 'angle':
+        return torque_vs_angle(run, spec.joint, figure_number=spec.paper_figure)
+    if spec.kind == 'time':
+        return torque_vs_time(run, spec.joint, figure_number=spec.paper_figure)
+    return motion_vs_time(run, spec.joint, spec.kind, figure_number=spec.paper_figure)
+
+
+def save_figures(run: RunData, output_dir, dpi=DPI, progress=None) -> list:
+    """Draw every figure of ``run`` into ``output_dir`` as PNG; return ``[(spec, path)]``."""
+    os.makedirs(output_dir, exist_ok=True)
+    plan = figure_plan(run)
+    written = []
+    for i, spec in enumerate(plan, 1):
+        path = os.path.join(output_dir, spec.filename)
+        fig = draw(run, spec)
+        fig.savefig(path, dpi=dpi, format='png')
+        written.append((spec, path))
+        if progress is not None:
+            progress(i, len(plan))
+    return written
+
+
+def find_bags(path) -> list:
+    """
+    Return the bags at ``path``: itself if it is a bag, else its sub-folders that are bags.
+
+    A bare ``.mcap`` / ``.db3`` file counts as a bag.  Sorted by name; raises
+    FileNotFoundError when ``path`` does not exist.
+    """
+    path = str(path)
+    if not os.path.exists(path):
+        raise FileNotFoundError(f'no such bag or folder: {path}')
+    if os.path.isfile(path) or is_bag_dir(path):
+        return [path]
+    return [os.path.join(path, name) for name in sorted(os.listdir(path))
+            if is_bag_dir(os.path.join(path, name))]

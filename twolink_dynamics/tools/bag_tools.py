@@ -1,0 +1,96 @@
+"""
+Command line tools for the package's rosbag2 bags (no ROS needed).
+
+``bag_tools info BAG`` describes a bag, ``bag_tools repair BAG`` makes an interrupted
+recording readable again, and ``bag_tools compare BAG_A BAG_B [--topics T ...]
+[--tolerance X] [--align auto|stamp|relative] [--allow-unmatched]`` compares the joint data
+of two bags.  Exit status: 0 success / within tolerance, 1 tolerance exceeded, 2 usage or
+bag error (one line on stderr, no traceback).
+"""
+
+import argparse
+import sys
+
+from twolink_dynamics.bag import (
+    bag_summary, BagError, compare_bags, exceeds, format_comparison, repair_bag,
+)
+from twolink_dynamics.bag.compare import ALIGNMENTS, DEFAULT_TOLERANCE
+
+PROG = 'bag_tools'
+
+
+def _format_info(info):
+    """Return the text of ``bag_summary``: like ``ros2 bag info`` plus the custom data."""
+    lines = [
+        f'bag:          {info["path"]}',
+        f'storage:      {info["storage"]} (metadata version {info["version"]})',
+        f'duration:     {info["duration_s"]:.6f} s',
+        f'start:        {info["start_ns"]} ns',
+        f'end:          {info["end_ns"]} ns',
+        f'messages:     {info["message_count"]}',
+        'topics:',
+    ]
+    width = max((len(name) for name in info['topics']), default=0)
+    for name in info['topics']:
+        qos = info['qos'].get(name) or [{}]
+        qos_text = ', '.join(
+            f'{q.get("reliability", "?")}/{q.get("durability", "?")}/'
+            f'{q.get("history", "?")}({q.get("depth", "?")})' for q in qos)
+        lines.append(f'  {name.ljust(width)}  {info["counts"][name]:>8}  '
+                     f'{info["types"][name]}  [{qos_text}]')
+    lines.append('custom_data:' + ('' if info['custom_data'] else ' none'))
+    for key, value in sorted(info['custom_data'].items()):
+        lines.append(f'  {key}: {value}')
+    return '\n'.join(lines)
+
+
+def _parser():
+    parser = argparse.ArgumentParser(prog=PROG, description=__doc__.split('\n\n')[0])
+    sub = parser.add_subparsers(dest='command', required=True, metavar='COMMAND')
+    info = sub.add_parser('info', help='describe a bag')
+    info.add_argument('bag', metavar='BAG')
+    repair = sub.add_parser('repair', help='rebuild index and metadata of an interrupted bag')
+    repair.add_argument('bag', metavar='BAG')
+    compare = sub.add_parser('compare', help='compare the joint data of two bags')
+    compare.add_argument('bag_a', metavar='BAG_A')
+    compare.add_argument('bag_b', metavar='BAG_B')
+    compare.add_argument('--topics', nargs='+', metavar='TOPIC',
+                         help='topics to compare (default: all comparable ones in both)')
+    compare.add_argument('--tolerance', type=float, default=DEFAULT_TOLERANCE,
+                         help=f'largest allowed absolute difference (default '
+                              f'{DEFAULT_TOLERANCE:g})')
+    compare.add_argument('--align', choices=ALIGNMENTS, default='auto',
+                         help='pair messages on their header stamps as they are (stamp), '
+                              'relative to the first stamp of each bag (relative), or as they are '
+                              'if the bags share any stamp, else relative (auto, default)')
+    compare.add_argument('--allow-unmatched', action='store_true',
+                         help='do not fail on messages whose stamp is in only one bag')
+    return parser
+
+
+def main(argv=None):
+    """Run the command line; return the exit status."""
+    parser = _parser()
+    try:
+        args = parser.parse_args(argv)
+    except SystemExit as exc:  # usage error or --help: argparse already printed
+        return exc.code if isinstance(exc.code, int) else 2
+    try:
+        if args.command == 'info':
+            print(_format_info(bag_summary(args.bag)))
+            return 0
+        if args.command == 'repair':
+            print(repair_bag(args.bag))
+            return 0
+        if not args.tolerance >= 0:
+            raise BagError(f'invalid --tolerance {args.tolerance!r}: must be >= 0')
+        result = compare_bags(args.bag_a, args.bag_b, args.topics, args.tolerance, args.align)
+        print(format_comparison(result, allow_unmatched=args.allow_unmatched))
+        return 1 if exceeds(result, allow_unmatched=args.allow_unmatched) else 0
+    except BagError as exc:
+        print(f'{PROG}: error: {exc}', file=sys.stderr)
+        return 2
+
+
+if __name__ == '__main__':
+    sys.exit(main())

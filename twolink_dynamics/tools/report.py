@@ -1,0 +1,151 @@
+"""
+Write a Markdown report of a folder of bags (no ROS needed).
+
+``report BAG_FOLDER --output FILE.md [--figures DIR] [--dpi N]`` draws every figure of
+every bag (into ``<FILE>_figures/<bag>/`` beside FILE.md unless ``--figures`` says
+otherwise), and writes a page with the paper's section-3 observations checked on the data,
+a table of peak |torque| per part and joint for each bag, and the figures.  Exit status:
+0 written (whatever the checks say), 2 usage or bag error (one line on stderr).
+"""
+
+import argparse
+import os
+import sys
+
+import numpy as np
+
+from ..bag.typestore import BagError
+from ..model.paper_cases import PAPER_CASES
+from ..model.torque_split import PART_LABELS, PARTS
+from ..plots.figures import DPI, find_bags, load_run, robot_text, save_figures
+from ..plots.observations import check_observations
+
+PROG = 'report'
+
+
+class _Parser(argparse.ArgumentParser):
+    """Argument parser that exits with status 2 and one line on a usage error."""
+
+    def error(self, message):
+        sys.stderr.write(f'{PROG}: error: {message}\n')
+        sys.exit(2)
+
+
+def _cell(text):
+    return str(text).replace('|', '\\|')
+
+
+def peak_table(runs) -> list:
+    """Return the Markdown lines of the table of peak |torque| per part and joint."""
+    header = ['bag', 'case'] + [f'{PART_LABELS[p]} τ{j}' for p in PARTS for j in (1, 2)]
+    lines = ['| ' + ' | '.join(header) + ' |', '|' + '---|' * len(header)]
+    for run in runs:
+        cells = [run.name, run.case or '-']
+        for part in PARTS:
+            for joint in range(2):
+                values = run.torques.get(part)
+                cells.append(f'{float(np.max(np.abs(values[:, joint]))):.4g}'
+                             if values is not None and len(values) else '-')
+        lines.append('| ' + ' | '.join(cells) + ' |')
+    return lines
+
+
+def write_report(bag_folder, output, figures_dir=None, dpi=DPI, out=None,
+                 command=None):
+    """
+    Write the report of the bags in ``bag_folder`` to ``output`` (Markdown).
+
+    Returns ``(observations, figure_paths)``.  ``command`` is the line shown as how to
+    regenerate the page (default: the report command for these paths).
+    """
+    out = out or sys.stdout
+    output = str(output)
+    base = os.path.dirname(os.path.abspath(output))
+    if figures_dir is None:
+        figures_dir = os.path.splitext(output)[0] + '_figures'
+    bags = find_bags(bag_folder)
+    if not bags:
+        raise FileNotFoundError(f'{bag_folder} holds no bag')
+    print(f'report: reading {len(bags)} bag(s) in {bag_folder}', file=out, flush=True)
+    runs = [load_run(bag) for bag in bags]
+    by_case = {}
+    for run in runs:
+        if run.case and run.case not in by_case:
+            by_case[run.case] = run
+    observations = check_observations(by_case)
+    figures = {}
+    for i, run in enumerate(runs, 1):
+        label = f'[{i}/{len(runs)}] {run.name}'
+
+        def progress(done, total, label=label):
+            if out.isatty():
+                print(f'\r{label}: {done}/{total} figures', end='', file=out, flush=True)
+        figures[run.name] = save_figures(run, os.path.join(figures_dir, run.name), dpi=dpi,
+                                         progress=progress)
+        print(f'\r{label}: {len(figures[run.name])} figures', file=out, flush=True)
+    command = command or (f'python -m twolink_dynamics.tools.report {bag_folder} '
+                          f'--output {output}')
+    counts = {r: sum(1 for o in observations if o.result == r) for r in ('PASS', 'FAIL', 'SKIP')}
+    lines = [
+        f'# Report of the bags in `{os.path.basename(os.path.normpath(str(bag_folder)))}/`',
+        '',
+        f'Generated from the bags by `{command}`; do not edit by hand. Every number below is '
+        'computed from the recorded messages (setpoints and the feedforward torque topics), '
+        'not from the model.',
+        '',
+        "## The paper's observations (section 3) checked on the data",
+        '',
+        f'{counts["PASS"]} PASS, {counts["FAIL"]} FAIL, {counts["SKIP"]} SKIP. "Near zero", '
+        '"almost all" and "much larger" are read as the thresholds in the criterion column.',
+        '',
+        '| # | figure | the paper says | computed from the bags | criterion | result |',
+        '|---|---|---|---|---|---|',
+    ]
+    for k, obs in enumerate(observations, 1):
+        lines.append(f'| {k} | {_cell(obs.figure)} | {_cell(obs.statement)} | '
+                     f'{_cell(obs.quantity)} | {_cell(obs.criterion)} | **{obs.result}** |')
+    lines += ['', '## Peak |torque| per part and joint [N·m]', ''] + peak_table(runs)
+    lines += ['', '## Robot parameters recorded in each bag', '']
+    for run in runs:
+        lines.append(f'- `{run.name}`: {robot_text(run.parameters)}')
+    lines += ['', '## Figures', '',
+              "Files named `figNN_...` correspond to the paper's Fig. NN; `run-<case>_...` "
+              'are the other views of the same run.']
+    for run in runs:
+        title = run.name
+        if run.case in PAPER_CASES:
+            title += f' (case {run.case}, paper Figs. {PAPER_CASES[run.case].figures})'
+        lines += ['', f'### {title}', '']
+        for spec, path in figures[run.name]:
+            rel = os.path.relpath(os.path.abspath(path), base).replace(os.sep, '/')
+            lines.append(f'![{run.name}: {spec.filename}]({rel})')
+    os.makedirs(base, exist_ok=True)
+    with open(output, 'w', encoding='utf-8') as stream:
+        stream.write('\n'.join(lines) + '\n')
+    print(f'report: {output} ({sum(len(v) for v in figures.values())} figures in '
+          f'{figures_dir}); observations: {counts["PASS"]} PASS, {counts["FAIL"]} FAIL, '
+          f'{counts["SKIP"]} SKIP', file=out)
+    return observations, [p for v in figures.values() for _, p in v]
+
+
+def main(argv=None):
+    """Run the command line; return the exit status."""
+    parser = _Parser(prog=PROG, description=__doc__.split('\n\n')[0])
+    parser.add_argument('folder', metavar='BAG_FOLDER')
+    parser.add_argument('--output', required=True, metavar='FILE.md')
+    parser.add_argument('--figures', metavar='DIR',
+                        help='folder for the PNGs (default: FILE_figures beside FILE.md)')
+    parser.add_argument('--dpi', type=int, default=DPI, help=f'resolution (default {DPI})')
+    args = parser.parse_args(argv)
+    if args.dpi <= 0:
+        parser.error('--dpi must be > 0')
+    try:
+        write_report(args.folder, args.output, args.figures, dpi=args.dpi)
+    except (BagError, OSError) as exc:
+        sys.stderr.write(f'{PROG}: {exc}\n')
+        return 2
+    return 0
+
+
+if __name__ == '__main__':
+    sys.exit(main())
