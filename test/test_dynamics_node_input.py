@@ -237,3 +237,18 @@ def test_bad_parameters_are_refused_at_start(node, args, named, ros_graph):
     output = process.output()
     assert 'refused to start' in output and named in output, output
     assert 'Traceback' not in output
+
+
+@pytest.mark.ros
+def test_nonphysical_inertia_is_refused_unless_allowed(ros_graph):
+    refused = ros_graph.start('dynamics_node', '-p', 'link1_axial_inertia:=-0.5')
+    assert refused.wait(30) == 2
+    assert 'not positive semidefinite' in refused.output()
+    assert 'allow_nonphysical_inertia' in refused.output()
+    harness = Harness(ros_graph, '-p', 'm2:=-1.0', '-p', 'allow_nonphysical_inertia:=true')
+    assert 'describe no physical body' in harness.process.output()
+    harness.send(joint_state(1.0))
+    harness.wait_effort(1)
+    expected = torque_split_one(RobotParams.nonphysical(m2=-1.0), Q, (0.1, 0.2), (0, 0))[-1]
+    np.testing.assert_allclose(harness.effort()[0], expected, atol=1e-12)
+    assert expected[1] < 0  # a negative mass really was used

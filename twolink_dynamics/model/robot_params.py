@@ -65,10 +65,27 @@ class RobotParams:
                 "robot parameter 'link1_axial_inertia' must be >= 0 "
                 f'(0 selects m1 d1^2/3), got {self.link1_axial_inertia!r}')
 
+    @classmethod
+    def nonphysical(cls, **values) -> 'RobotParams':
+        """
+        Build parameters that may be physically impossible (negative masses or inertia).
+
+        Only types and finiteness are checked; for users who explicitly allow such values.
+        """
+        params = object.__new__(cls)
+        for f in fields(cls):
+            value = values.get(f.name, f.default)
+            if isinstance(value, bool) or not isinstance(value, (int, float)) \
+                    or not math.isfinite(value):
+                raise RobotParamsError(
+                    f'robot parameter {f.name!r} must be a finite number, got {value!r}')
+            object.__setattr__(params, f.name, float(value))
+        return params
+
     @property
     def i1(self) -> float:
         """Link 1's moment of inertia about the joint-1 axis (paper: m1 d1^2 / 3)."""
-        if self.link1_axial_inertia > 0.0:
+        if self.link1_axial_inertia != 0.0:
             return self.link1_axial_inertia
         return self.m1 * self.d1 ** 2 / 3.0
 

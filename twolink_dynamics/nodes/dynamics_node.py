@@ -34,7 +34,7 @@ class DynamicsNode(Node):
     def __init__(self):
         super().__init__(self.NODE_NAME)
         self.joint_names = declare_joint_names(self)
-        self.robot = declare_robot_params(self)
+        self.robot = declare_robot_params(self, audit=True)
         self.input = declare(self, 'input', 'joint_states',
                              f'which setpoint topic to use: one of {INPUTS}')
         if self.input not in INPUTS:

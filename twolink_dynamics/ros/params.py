@@ -46,11 +46,37 @@ def declare(node, name, default, description, low=None, high=None, read_only=Tru
     return value
 
 
-def declare_robot_params(node) -> RobotParams:
-    """Declare m1, m2, d1, a2, g, link1_axial_inertia and return them validated."""
+def declare_robot_params(node, audit=False) -> RobotParams:
+    """
+    Declare the robot parameters (m1, m2, d1, a2, g, link-1 inertia, payload); validate them.
+
+    With ``audit``, the physical-consistency check of model/inertia_audit.py runs first and
+    refuses impossible bodies, unless ``allow_nonphysical_inertia`` is true (then it warns).
+    """
     values = {}
     for name, doc in PARAMETER_DOCS.items():
-        values[name] = declare(node, name, ROBOT_DEFAULTS[name], doc, 0.0, 1e9)
+        values[name] = declare(node, name, ROBOT_DEFAULTS[name], doc, -1e9, 1e9)
+    if audit:
+        from ..model.inertia_audit import audit_robot
+        allow = declare(node, 'allow_nonphysical_inertia', False,
+                        'accept robot parameters the inertia audit finds physically '
+                        'impossible (with a warning)')
+        result = audit_robot(values)
+        if not result.ok:
+            suspects = [n for n in ('m1', 'm2', 'd1', 'a2') if not values[n] > 0.0] + [
+                n for n in ('link1_axial_inertia', 'payload_mass') if not values[n] >= 0.0]
+            text = (f'robot parameter(s) {", ".join(repr(n) for n in suspects)} describe no '
+                    'physical body: ' + '; '.join(result.findings))
+            finite = all(math.isfinite(v) for v in values.values())
+            if not allow or not finite:
+                raise ParameterError(text + ' (set allow_nonphysical_inertia:=true to use '
+                                     'them anyway)' if finite else text)
+            node.get_logger().warning(text + '; using them because '
+                                      'allow_nonphysical_inertia is true')
+            try:
+                return RobotParams.nonphysical(**values)
+            except RobotParamsError as exc:
+                raise ParameterError(str(exc)) from None
     try:
         return RobotParams(**values)
     except RobotParamsError as exc:
