@@ -1,0 +1,87 @@
+"""
+compare_measured on recordings shaped like a real arm's (/joint_states, rclpy bytes).
+
+The offline result is checked against the closed form, against dynamics_node fed the same
+bag by bag_player, and the command's errors for unusable bags.
+"""
+
+import numpy as np
+import pytest
+from sensor_msgs.msg import JointState
+
+from measured_bags import START_NS, write_joint_states_bag
+from twolink_dynamics.analysis.measured import (accelerations, load_joint_states,
+                                                model_residuals)
+from twolink_dynamics.config_paths import robot_file
+from twolink_dynamics.model.robot_params import RobotParams
+from twolink_dynamics.model.torque_split import torque_split
+from twolink_dynamics.ros.collector import Collector
+from twolink_dynamics.tools import compare_measured
+
+ROBOT = RobotParams()
+
+
+def smooth_motion(rate=100.0, seconds=6.0):
+    t = np.arange(int(seconds * rate) + 1) / rate
+    q = np.stack([0.6 * np.sin(0.9 * t), -0.4 + 0.5 * np.sin(1.4 * t + 0.2)], -1)
+    qd = np.stack([0.54 * np.cos(0.9 * t), 0.7 * np.cos(1.4 * t + 0.2)], -1)
+    qdd = np.stack([-0.486 * np.sin(0.9 * t), -0.98 * np.sin(1.4 * t + 0.2)], -1)
+    return t, q, qd, qdd
+
+
+def test_savgol_residual_of_the_exact_model_is_small(tmp_path, capsys):
+    t, q, qd, qdd = smooth_motion()
+    effort = torque_split(ROBOT, q, qd, qdd).total + 0.01   # a known 0.01 N m offset
+    bag = str(tmp_path / 'arm')
+    write_joint_states_bag(bag, t, q, qd, effort)
+    data = load_joint_states(bag)
+    qd_s, qdd_s = accelerations(data, 'savgol', 21, 3)
+    interior = slice(10, -10)
+    np.testing.assert_allclose(qdd_s[interior], qdd[interior], atol=1e-4)
+    result = model_residuals(ROBOT, data, qd_s, qdd_s)
+    np.testing.assert_allclose(result.rms, 0.01, rtol=0.05)
+    assert result.dominant == ['acc', 'grv']
+    assert compare_measured.main([bag, '--plots', str(tmp_path / 'plots')]) == 0
+    out = capsys.readouterr().out
+    assert '| joint1 |' in out and 'GRV' in out
+    assert (tmp_path / 'plots' / 'measured_tau2_vs_t.png').stat().st_size > 10_000
+
+
+@pytest.mark.parametrize('fields, topic, message', [
+    (('position', 'velocity', 'effort'), '/arm/joint_states', 'has no topic /joint_states'),
+    (('position', 'velocity'), '/joint_states', 'effort'),
+    (('position', 'effort'), '/joint_states', 'velocity'),
+])
+def test_unusable_bags_get_a_clear_error(fields, topic, message, tmp_path, capsys):
+    t, q, qd, qdd = smooth_motion(seconds=0.5)
+    bag = str(tmp_path / 'arm')
+    write_joint_states_bag(bag, t, q, qd, q, topic=topic, fields=fields)
+    assert compare_measured.main([bag]) == 2
+    err = capsys.readouterr().err
+    assert message in err and 'Traceback' not in err
+    assert compare_measured.main([str(tmp_path / 'missing')]) == 2
+
+
+@pytest.mark.ros
+def test_dynamics_node_on_the_replayed_bag_agrees_with_the_offline_result(ros_graph,
+                                                                          tmp_path):
+    t, q, qd, qdd = smooth_motion(seconds=3.0)
+    effort = torque_split(ROBOT, q, qd, qdd).total
+    bag = str(tmp_path / 'arm')
+    write_joint_states_bag(bag, t, q, qd, effort)
+    data = load_joint_states(bag)
+    offline = model_residuals(ROBOT, data, *accelerations(data, 'backward')).split.total
+
+    dynamics = ros_graph.start('dynamics_node', '--params-file', robot_file(),
+                               '-r', 'joint_setpoints:=/joint_states')
+    collector = ros_graph.add(Collector, {'feedforward_effort': JointState})
+    assert ros_graph.spin_until(lambda: collector.publishers_matched(['feedforward_effort']),
+                                30.0), dynamics.output()
+    player = ros_graph.start('bag_player', '-p', f'bag:={bag}', '-p', 'rate:=3.0',
+                             '-p', 'wait_for_subscribers:=1')
+    assert ros_graph.spin_until(lambda: collector.count('feedforward_effort') >= len(t), 60.0)
+    assert player.wait(30) == 0, player.output()
+    msgs = collector.messages['feedforward_effort']
+    stamps = [m.header.stamp.sec * 1_000_000_000 + m.header.stamp.nanosec for m in msgs]
+    assert stamps == (START_NS + np.round(t * 1e9).astype(np.int64)).tolist()
+    np.testing.assert_allclose([m.effort for m in msgs], offline, rtol=0, atol=1e-9)
