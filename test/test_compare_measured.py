@@ -5,11 +5,11 @@ The offline result is checked against the closed form, against dynamics_node fed
 bag by bag_player, and the command's errors for unusable bags.
 """
 
+from measured_bags import START_NS, write_joint_states_bag
 import numpy as np
 import pytest
 from sensor_msgs.msg import JointState
 
-from measured_bags import START_NS, write_joint_states_bag
 from twolink_dynamics.analysis.measured import (accelerations, load_joint_states,
                                                 model_residuals)
 from twolink_dynamics.config_paths import robot_file
