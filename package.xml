@@ -20,6 +20,8 @@
   <exec_depend>diagnostic_msgs</exec_depend>
   <exec_depend>python3-numpy</exec_depend>
   <exec_depend>python3-yaml</exec_depend>
+  <!-- sim_arm and closed_loop_study need MuJoCo (mujoco==4.0.1), which rosdep has no key
+       for: it comes from pip (requirements.txt), e.g. pip install mujoco==4.0.1. -->
   <exec_depend>python3-matplotlib</exec_depend>
   <exec_depend>python3-scipy</exec_depend>
   <!-- rosbags (bag I/O) has no rosdep key: pip install rosbags==0.11.9 (requirements.txt) -->

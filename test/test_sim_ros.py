@@ -1,0 +1,153 @@
+"""
+The closed loop on the ROS graph, with every node a process on simulated time.
+
+trajectory_node, dynamics_node, effort_controller and sim_arm run with use_sim_time (sim_arm
+publishes /clock), and bag_recorder records the run.
+"""
+
+import math
+
+import numpy as np
+import pytest
+from rclpy.node import Node
+from sensor_msgs.msg import JointState
+from std_msgs.msg import Float64MultiArray
+
+from twolink_dynamics.bag.reader import read_messages
+from twolink_dynamics.config_paths import robot_file
+from twolink_dynamics.model.paper_cases import PAPER_CASES
+from twolink_dynamics.model.robot_params import load_robot_params
+from twolink_dynamics.nodes.effort_controller import FEEDFORWARD_USED_TOPIC
+from twolink_dynamics.ros.collector import Collector
+from twolink_dynamics.ros.qos import STREAM_QOS
+from twolink_dynamics.tools.closed_loop_study import start_sim_graph, start_trajectory
+
+CASE = 'fig36'
+
+
+def stamp_ns(msg):
+    return msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec
+
+
+class Group:
+    """ProcessGroup-like adapter that starts modules through the test graph."""
+
+    def __init__(self, graph):
+        self.graph = graph
+
+    def start(self, module, ros_args=(), name=None):
+        return self.graph.group.start(module, list(ros_args), name)
+
+
+@pytest.mark.ros
+def test_closed_loop_tracks_holds_when_feedforward_stops_and_records(ros_graph, tmp_path):
+    robot_path = robot_file()
+    params = load_robot_params(robot_path)
+    bag = str(tmp_path / 'sim_bag')
+    topics = {'/joint_states': JointState, 'joint_setpoints': JointState,
+              FEEDFORWARD_USED_TOPIC: JointState}
+    collector = ros_graph.add(Collector, topics)
+    group = Group(ros_graph)
+    processes = start_sim_graph(group, robot_path, CASE, params, bag=bag)
+    assert ros_graph.spin_until(
+        lambda: collector.publishers_matched(['/joint_states', FEEDFORWARD_USED_TOPIC]), 30.0)
+    trajectory = start_trajectory(group, CASE, rate=100.0, subscribers=4)
+    duration = PAPER_CASES[CASE].duration
+
+    def sim_time():
+        states = collector.messages['/joint_states']
+        return stamp_ns(states[-1]) * 1e-9 if states else 0.0
+
+    def setpoint_span():
+        setpoints = collector.messages['joint_setpoints']
+        if not setpoints:
+            return 0.0
+        return (stamp_ns(setpoints[-1]) - stamp_ns(setpoints[0])) * 1e-9
+
+    def alive():
+        return all(p.poll() is None for p in list(processes.values()) + [trajectory])
+
+    assert ros_graph.spin_until(lambda: setpoint_span() >= duration + 0.3 or not alive(),
+                                90.0), 'the run did not advance'
+    assert alive(), '\n'.join(p.output() for p in processes.values())
+
+    # Tracking: the arm at the setpoints' stamps (exactly on the 1 kHz step grid).
+    states = {stamp_ns(m): m for m in collector.messages['/joint_states']}
+    errors = []
+    for setpoint in collector.messages['joint_setpoints']:
+        state = states.get(stamp_ns(setpoint))
+        if state is not None:
+            errors.append(np.subtract(state.position, setpoint.position))
+    errors = np.degrees(np.array(errors))
+    assert len(errors) > 100
+    assert np.all(np.abs(errors).max(axis=0) < 5.0), np.abs(errors).max(axis=0)
+    assert np.all(np.sqrt((errors ** 2).mean(axis=0)) < 2.5)
+    used = collector.messages[FEEDFORWARD_USED_TOPIC]
+    assert any(abs(m.effort[1]) > 1.0 for m in used), 'the feedforward was never applied'
+
+    # Feedforward stops: the controller says so and holds the arm with zero feedforward.
+    controller = processes['effort_controller']
+    processes['dynamics_node'].stop()
+    stopped_at = sim_time()
+    assert ros_graph.spin_until(
+        lambda: 'feedforward_effort stopped arriving' in controller.output()
+        and sim_time() > stopped_at + 0.5, 60.0), controller.output()
+    assert '[stale_feedforward]' in controller.output()
+    after = [m for m in collector.messages[FEEDFORWARD_USED_TOPIC]
+             if stamp_ns(m) * 1e-9 > stopped_at + 0.2]
+    assert after and all(list(m.effort) == [0.0, 0.0] for m in after)
+    held = np.array([m.position for m in collector.messages['/joint_states']
+                     if stamp_ns(m) * 1e-9 > stopped_at + 0.2])
+    # PD alone holds against gravity with a sag of a few degrees, no runaway.
+    assert np.degrees(np.ptp(held, axis=0)).max() < 10.0
+    assert processes['sim_arm'].poll() is None and controller.poll() is None
+
+    # The bag: /joint_states with position, velocity and effort, as a real arm's.
+    trajectory.stop()
+    assert processes['bag_recorder'].stop() == 0, processes['bag_recorder'].output()
+    recorded = [m for m in read_messages(bag) if m.topic == '/joint_states']
+    assert len(recorded) > 1000
+    for message in recorded[::50]:
+        msg = message.msg
+        assert list(msg.name) == ['joint1', 'joint2']
+        assert len(msg.position) == len(msg.velocity) == len(msg.effort) == 2
+    assert any(abs(m.msg.effort[1]) > 1.0 for m in recorded)
+    assert math.isfinite(recorded[-1].msg.position[0])
+
+
+@pytest.mark.ros
+@pytest.mark.parametrize('node, args, named', [
+    ('sim_arm', ['-p', 'rate:=0.0'], "'rate'"),
+    ('sim_arm', ['-p', 'viscous_friction:=[0.1]'], "'viscous_friction'"),
+    ('sim_arm', ['-p', 'command_type:=twist'], "'command_type'"),
+    ('sim_arm', ['-p', 'use_sim_time:=true'], "'use_sim_time'"),
+    ('effort_controller', ['-p', 'kp:=[1.0, -1.0]'], "'kp'"),
+    ('effort_controller', ['-p', 'max_age:=0.0'], "'max_age'"),
+])
+def test_bad_parameters_are_refused(node, args, named, ros_graph):
+    process = ros_graph.start(node, *args)
+    assert process.wait(30) == 2
+    output = process.output()
+    assert 'refused to start' in output and named in output, output
+    assert 'Traceback' not in output
+
+
+@pytest.mark.ros
+def test_sim_arm_ignores_bad_commands_and_takes_float64_multiarray(ros_graph):
+    sim = ros_graph.start('sim_arm', '-p', 'command_type:=float64_multi_array',
+                          '-p', 'real_time_factor:=0.0', '-p', 'error_log_period:=0.0',
+                          '-p', 'initial_positions:=[0.0, -1.5707963267948966]')
+    collector = ros_graph.add(Collector, {'/joint_states': JointState})
+    source = ros_graph.add(Node, 'command_source')
+    publisher = source.create_publisher(Float64MultiArray, 'effort_command', STREAM_QOS)
+    assert ros_graph.spin_until(lambda: publisher.get_subscription_count() >= 1
+                                and collector.count('/joint_states') > 0, 30.0), sim.output()
+    publisher.publish(Float64MultiArray(data=[1.0]))
+    publisher.publish(Float64MultiArray(data=[float('nan'), 0.0]))
+    assert ros_graph.spin_until(lambda: 'bad_effort' in sim.output(), 20.0), sim.output()
+    assert stamp_ns(collector.messages['/joint_states'][-1]) == 0   # waits for a command
+    publisher.publish(Float64MultiArray(data=[0.5, 0.0]))
+    assert ros_graph.spin_until(
+        lambda: stamp_ns(collector.messages['/joint_states'][-1]) > 0, 20.0)
+    last = collector.messages['/joint_states'][-1]
+    assert list(last.effort) == [0.5, 0.0] and sim.poll() is None

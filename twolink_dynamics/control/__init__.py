@@ -1,0 +1,1 @@
+"""Joint effort control: PD plus torque feedforward (no ROS)."""

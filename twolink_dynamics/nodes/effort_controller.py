@@ -1,0 +1,164 @@
+"""
+effort_controller: PD on the /joint_states error plus torque feedforward, as effort commands.
+
+Each /joint_states message produces one command (a JointState with the efforts, stamped like
+the state; optionally also a Float64MultiArray for ros2_control's forward_command_controller).
+The law and the matching of setpoints and feedforward by stamp live in
+:mod:`twolink_dynamics.control.pd_feedforward`. When setpoints or feedforward stop arriving
+the arm is held with zero feedforward and an error says which input stopped; when
+/joint_states stops (wall clock, ``feedback_timeout``), one zero command is sent.
+"""
+
+import math
+
+from rclpy.clock import Clock, ClockType
+from rclpy.node import Node
+from sensor_msgs.msg import JointState
+from std_msgs.msg import Float64MultiArray
+
+from ..control.pd_feedforward import EffortController
+from ..model.setpoint_stream import joint_indices, pick, Rejected
+from ..ros.node_main import EXECUTORS, run_node
+from ..ros.params import declare, declare_joint_names, ParameterError
+from ..ros.qos import STREAM_QOS
+from ..ros.throttled_log import ThrottledLog
+
+FEEDFORWARD_USED_TOPIC = 'effort_controller/feedforward_used'
+
+
+def stamp_to_ns(stamp) -> int:
+    return stamp.sec * 1_000_000_000 + stamp.nanosec
+
+
+def _gains(node, name, default, description):
+    values = [float(v) for v in declare(node, name, list(default), description)]
+    if len(values) != 2 or not all(math.isfinite(v) and v >= 0.0 for v in values):
+        raise ParameterError(f'parameter {name!r} needs two finite values >= 0 '
+                             f'(joint 1, joint 2), got {values}')
+    return values
+
+
+class EffortControllerNode(Node):
+    """Tracks joint_setpoints with PD + feedforward_effort, publishes the effort command."""
+
+    NODE_NAME = 'effort_controller'
+
+    def __init__(self):
+        super().__init__(self.NODE_NAME)
+        self.joint_names = declare_joint_names(self)
+        kp = _gains(self, 'kp', (100.0, 100.0), 'proportional gains [N m/rad]')
+        kd = _gains(self, 'kd', (10.0, 10.0), 'derivative gains [N m s/rad]')
+        use_feedforward = declare(self, 'use_feedforward', True,
+                                  'add feedforward_effort to the PD effort')
+        max_age = declare(self, 'max_age', 0.05, 'a setpoint older than this [s] than the '
+                          'joint state, or a feedforward older than this than the setpoint, '
+                          'is stale: the arm is held', 1e-6, 3600.0)
+        self.feedback_timeout = declare(
+            self, 'feedback_timeout', 0.5, 'no /joint_states for this long [s, wall clock]: '
+            'report it and send one zero command', 0.0, 3600.0)
+        command_topic = declare(self, 'command_topic', 'effort_command',
+                                'topic of the effort command (sensor_msgs/JointState)')
+        array_topic = declare(self, 'command_array_topic', '',
+                              'if set, also publish the command as std_msgs/Float64MultiArray '
+                              'in joint order here')
+        log_period = declare(self, 'error_log_period', 1.0,
+                             'at most one error line per reason and period [s]', 0.0, 3600.0)
+        self.executor_kind = declare(self, 'executor', 'single_threaded',
+                                     f'executor to spin with: one of {EXECUTORS}')
+        if not command_topic:
+            raise ParameterError("parameter 'command_topic' must not be empty")
+        self.errors = ThrottledLog(self.get_logger(), log_period)
+        self.controller = EffortController(kp, kd, use_feedforward, max_age,
+                                           on_event=self.on_event)
+        self.command_publisher = self.create_publisher(JointState, command_topic, STREAM_QOS)
+        self.array_publisher = (self.create_publisher(Float64MultiArray, array_topic, STREAM_QOS)
+                                if array_topic else None)
+        self.feedforward_publisher = self.create_publisher(
+            JointState, FEEDFORWARD_USED_TOPIC, STREAM_QOS)
+        self.create_subscription(JointState, 'joint_setpoints', self.on_setpoint, STREAM_QOS)
+        self.create_subscription(JointState, 'feedforward_effort', self.on_feedforward,
+                                 STREAM_QOS)
+        self.create_subscription(JointState, '/joint_states', self.on_joint_state, STREAM_QOS)
+        self.steady = Clock(clock_type=ClockType.STEADY_TIME)
+        self.last_state_wall = None
+        self.feedback_lost = False
+        if self.feedback_timeout > 0.0:
+            self.watchdog = self.create_timer(min(0.05, self.feedback_timeout / 2),
+                                              self.check_feedback, clock=self.steady)
+        self.get_logger().info(
+            f'PD kp={kp} kd={kd}, feedforward {"on" if use_feedforward else "off"}, '
+            f'max_age {max_age} s; commands on {self.command_publisher.topic_name}')
+
+    def on_event(self, state, text):
+        if state == 'tracking':
+            self.get_logger().info(text)
+        else:
+            self.get_logger().error(f'[{state}] {text}')
+
+    def _read(self, msg, fields, topic):
+        try:
+            indices = joint_indices(msg.name, self.joint_names)
+            return [pick(getattr(msg, f), indices, f, len(msg.name)) for f in fields]
+        except Rejected as exc:
+            self.errors.error(f'{topic}:{exc.reason}', f'ignored a message on {topic}: {exc}')
+            return None
+
+    def on_setpoint(self, msg: JointState):
+        values = self._read(msg, ('position', 'velocity'), 'joint_setpoints')
+        if values is not None:
+            self.controller.add_setpoint(stamp_to_ns(msg.header.stamp), *values)
+
+    def on_feedforward(self, msg: JointState):
+        values = self._read(msg, ('effort',), 'feedforward_effort')
+        if values is not None:
+            self.controller.add_feedforward(stamp_to_ns(msg.header.stamp), values[0])
+
+    def on_joint_state(self, msg: JointState):
+        values = self._read(msg, ('position', 'velocity'), '/joint_states')
+        if values is None:
+            return
+        self.last_state_wall = self.steady.now().nanoseconds
+        if self.feedback_lost:
+            self.feedback_lost = False
+            self.get_logger().info('/joint_states arrive again')
+        command = self.controller.update(stamp_to_ns(msg.header.stamp), *values)
+        if not all(math.isfinite(v) for v in command.effort):
+            self.errors.error('non_finite_effort', f'effort {command.effort} is not finite: '
+                              'sending zero')
+            command = command._replace(effort=(0.0, 0.0))
+        self.publish(msg.header, command.effort, command.feedforward)
+
+    def publish(self, header, effort, feedforward):
+        out = JointState()
+        out.header = header
+        out.name = self.joint_names
+        out.effort = [float(v) for v in effort]
+        self.command_publisher.publish(out)
+        if self.array_publisher is not None:
+            self.array_publisher.publish(Float64MultiArray(data=out.effort))
+        used = JointState()
+        used.header = header
+        used.name = self.joint_names
+        used.effort = [float(v) for v in feedforward]
+        self.feedforward_publisher.publish(used)
+
+    def check_feedback(self):
+        if self.last_state_wall is None or self.feedback_lost:
+            return
+        silent = (self.steady.now().nanoseconds - self.last_state_wall) * 1e-9
+        if silent > self.feedback_timeout:
+            self.feedback_lost = True
+            self.get_logger().error(
+                f'[no_feedback] /joint_states stopped arriving ({silent:.2f} s): sent a zero '
+                'effort command')
+            header = JointState().header
+            header.stamp = self.get_clock().now().to_msg()
+            self.publish(header, (0.0, 0.0), (0.0, 0.0))
+
+
+def main(args=None):
+    return run_node(EffortControllerNode, args)
+
+
+if __name__ == '__main__':
+    raise SystemExit(main())

@@ -1,0 +1,277 @@
+"""
+sim_arm: the paper's arm simulated in MuJoCo, on the ROS graph with its own /clock.
+
+The node owns simulated time. Each step advances it by exactly ``1 / rate`` (the time after
+step k is k / rate, in integer nanoseconds), whatever the wall clock does, and then publishes
+``/clock`` and ``/joint_states`` stamped with that time. In lockstep (the default) step k+1
+runs only once an effort command answers the state of step k (a JointState command stamped
+at or after it, or any Float64MultiArray received after it), so the command computed from
+state k is the one applied during step k, however slow the processes are. A steady (wall)
+timer paces the steps at ``real_time_factor`` times real time at most (0: back to back).
+The effort applied during a step is the newest command received before it (held).
+"""
+
+import math
+
+import mujoco
+from rclpy.clock import Clock, ClockType
+from rclpy.node import Node
+from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+from rosgraph_msgs.msg import Clock as ClockMsg
+from sensor_msgs.msg import JointState
+from std_msgs.msg import Float64MultiArray
+
+from ..ros.node_main import EXECUTORS, run_node
+from ..ros.params import declare, declare_joint_names, declare_robot_params, ParameterError
+from ..ros.qos import STREAM_QOS
+from ..ros.throttled_log import ThrottledLog
+from ..sim.mujoco_model import INTEGRATORS, SimArm, SimOptions
+
+COMMAND_TYPES = ('joint_state', 'float64_multi_array')
+CLOCK_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=10,
+                       reliability=ReliabilityPolicy.RELIABLE,
+                       durability=DurabilityPolicy.VOLATILE)
+#: At most this many steps per timer tick when the wall clock ran ahead (then it slips).
+MAX_CATCH_UP = 20
+BAD_STATE_WARNINGS = (mujoco.mjtWarning.mjWARN_BADQACC, mujoco.mjtWarning.mjWARN_BADQVEL,
+                      mujoco.mjtWarning.mjWARN_BADQPOS)
+
+
+def _pair(node, name, description, low=0.0, default=(0.0, 0.0)):
+    values = declare(node, name, [float(v) for v in default], description)
+    values = [float(v) for v in values]
+    if len(values) != 2 or not all(math.isfinite(v) and v >= low for v in values):
+        raise ParameterError(f'parameter {name!r} needs two finite values >= {low} '
+                             f'(joint 1, joint 2), got {values}')
+    return values
+
+
+class SimArmNode(Node):
+    """Steps the MuJoCo arm, applies effort commands, publishes /clock and /joint_states."""
+
+    NODE_NAME = 'sim_arm'
+
+    def __init__(self):
+        super().__init__(self.NODE_NAME)
+        if self.get_parameter('use_sim_time').value:
+            raise ParameterError("parameter 'use_sim_time' must be false: sim_arm publishes "
+                                 '/clock itself')
+        self.joint_names = declare_joint_names(self)
+        robot = declare_robot_params(self)
+        self.rate = declare(self, 'rate', 1000.0, 'simulation steps per simulated second [Hz]',
+                            1.0, 100000.0)
+        self.real_time_factor = declare(
+            self, 'real_time_factor', 1.0, 'simulated seconds per wall second; 0: as fast as '
+            'possible', 0.0, 1000.0)
+        q0 = _pair(self, 'initial_positions', 'initial joint angles [rad]', -math.inf)
+        qd0 = _pair(self, 'initial_velocities', 'initial joint velocities [rad/s]', -math.inf)
+        viscous = _pair(self, 'viscous_friction', 'viscous friction per joint [N m s/rad]')
+        coulomb = _pair(self, 'coulomb_friction', 'Coulomb friction per joint [N m]')
+        extra_mass = declare(self, 'extra_payload_mass', 0.0, 'point mass at the tip of link 2 '
+                             'that the model does not know [kg]', 0.0, 1e6)
+        extra_offset = _pair(self, 'extra_payload_offset', 'its offset from the tip along x2, '
+                             'y2 [m]', -math.inf)
+        mass_scale = declare(self, 'mass_scale', 1.0, 'scale of m1, m2 and the link inertias '
+                             'the model does not know', 1e-6, 1e6)
+        noise = [declare(self, 'position_noise', 0.0, 'std. dev. of the measured position '
+                         '[rad]', 0.0, 10.0),
+                 declare(self, 'velocity_noise', 0.0, 'std. dev. of the measured velocity '
+                         '[rad/s]', 0.0, 100.0)]
+        seed = declare(self, 'noise_seed', 0, 'seed of the measurement noise', 0, 2 ** 31 - 1)
+        integrator = declare(self, 'integrator', 'RK4',
+                             f'MuJoCo integrator: one of {INTEGRATORS}')
+        if integrator not in INTEGRATORS:
+            raise ParameterError(f"parameter 'integrator' must be one of {INTEGRATORS}, got "
+                                 f'{integrator!r}')
+        self.command_type = declare(self, 'command_type', 'joint_state',
+                                    f'effort command message: one of {COMMAND_TYPES}')
+        if self.command_type not in COMMAND_TYPES:
+            raise ParameterError(f"parameter 'command_type' must be one of {COMMAND_TYPES}, "
+                                 f'got {self.command_type!r}')
+        command_topic = declare(self, 'command_topic', 'effort_command',
+                                'topic of the effort command')
+        if not command_topic:
+            raise ParameterError("parameter 'command_topic' must not be empty")
+        self.command_timeout = declare(
+            self, 'command_timeout', 0.5, 'apply zero effort when the newest command is older '
+            'than this [s of simulated time]; 0: never', 0.0, 3600.0)
+        self.wait_for_command = declare(
+            self, 'wait_for_command', True, 'hold simulated time at 0 until the first effort '
+            'command arrives (the state at t = 0 is published meanwhile)')
+        self.lockstep = declare(
+            self, 'lockstep', True, 'step only once a command answers the newest state '
+            '(a JointState command stamped at or after it, or any Float64MultiArray)')
+        self.lockstep_timeout = declare(
+            self, 'lockstep_timeout', 0.5, 'in lockstep, step anyway when no command answered '
+            'for this long [s, wall clock]; 0: wait forever', 0.0, 3600.0)
+        log_period = declare(self, 'error_log_period', 1.0,
+                             'at most one error line per reason and period [s]', 0.0, 3600.0)
+        self.executor_kind = declare(self, 'executor', 'single_threaded',
+                                     f'executor to spin with: one of {EXECUTORS}')
+        options = SimOptions(viscous_friction=tuple(viscous), coulomb_friction=tuple(coulomb),
+                             extra_payload_mass=float(extra_mass),
+                             extra_payload_offset=tuple(extra_offset),
+                             mass_scale=float(mass_scale), timestep=1.0 / self.rate,
+                             integrator=integrator)
+        try:
+            self.arm = SimArm(robot, options, q0=q0, qd0=qd0, noise_std=noise, seed=seed)
+        except ValueError as exc:
+            raise ParameterError(f'cannot build the MuJoCo model: {exc}') from None
+        self.step_ns = int(round(1e9 / self.rate))
+        self.errors = ThrottledLog(self.get_logger(), log_period)
+        self.command = (0.0, 0.0)
+        self.command_step = None
+        self.applied = (0.0, 0.0)
+        self.commands_received = 0
+        self.commands_rejected = 0
+        self.timed_out = False
+        self.answered = False
+        self.free_running = False
+        self._published_at = 0
+        self._warnings = 0
+
+        self.steady = Clock(clock_type=ClockType.STEADY_TIME)
+        self.clock_publisher = self.create_publisher(ClockMsg, '/clock', CLOCK_QOS)
+        self.state_publisher = self.create_publisher(JointState, '/joint_states', STREAM_QOS)
+        if self.command_type == 'joint_state':
+            self.subscription = self.create_subscription(
+                JointState, command_topic, self.on_joint_state_command, STREAM_QOS)
+        else:
+            self.subscription = self.create_subscription(
+                Float64MultiArray, command_topic, self.on_array_command, STREAM_QOS)
+        self._pace_start = None
+        self._pace_steps = 0
+        period = 1e-4 if self.real_time_factor == 0.0 else min(
+            0.001, 1.0 / (self.rate * self.real_time_factor))
+        self.timer = self.create_timer(period, self.on_timer, clock=self.steady)
+        self.get_logger().info(
+            f'simulating {robot} with {options} at {self.rate} Hz, real-time factor '
+            f'{self.real_time_factor}; commands on {self.subscription.topic_name} '
+            f'({self.command_type})')
+        self.publish_state()
+
+    # Commands ---------------------------------------------------------------------------------
+    def reject(self, reason, text):
+        self.commands_rejected += 1
+        self.errors.error(reason, f'ignored effort command: {text}')
+
+    def accept(self, effort, stamp_ns=None):
+        if len(effort) != 2 or not all(math.isfinite(v) for v in effort):
+            self.reject('bad_effort', f'need two finite efforts, got {list(effort)}')
+            return
+        self.command = tuple(float(v) for v in effort)
+        self.command_step = self.arm.steps
+        self.commands_received += 1
+        if self.timed_out:
+            self.timed_out = False
+            self.get_logger().info('effort commands arrive again')
+        if stamp_ns is None or stamp_ns == 0 or stamp_ns >= self.arm.steps * self.step_ns:
+            self.answered = True
+            if self.free_running:
+                self.free_running = False
+                self.get_logger().info('effort commands answer the states again: lockstep')
+        self.try_step()
+
+    def on_joint_state_command(self, msg: JointState):
+        effort = list(msg.effort)
+        if msg.name:
+            if len(msg.name) != len(effort):
+                self.reject('length_mismatch', f'{len(msg.name)} names, {len(effort)} efforts')
+                return
+            index = {name: i for i, name in enumerate(msg.name)}
+            missing = [j for j in self.joint_names if j not in index]
+            if missing or len(index) != len(msg.name):
+                self.reject('bad_names', f'names {list(msg.name)} (need {self.joint_names})')
+                return
+            effort = [effort[index[j]] for j in self.joint_names]
+        stamp = msg.header.stamp
+        self.accept(effort, stamp.sec * 1_000_000_000 + stamp.nanosec)
+
+    def on_array_command(self, msg: Float64MultiArray):
+        self.accept(list(msg.data))
+
+    # Stepping ---------------------------------------------------------------------------------
+    def effort_for_step(self):
+        if self.command_step is None:
+            return (0.0, 0.0)
+        if self.command_timeout > 0.0 and (
+                (self.arm.steps - self.command_step) * self.step_ns * 1e-9
+                > self.command_timeout):
+            if not self.timed_out:
+                self.timed_out = True
+                self.get_logger().error(
+                    f'no effort command for {self.command_timeout} s of simulated time on '
+                    f'{self.subscription.topic_name}: applying zero effort')
+            return (0.0, 0.0)
+        return self.command
+
+    def may_step(self, now):
+        """Tell whether the next step may run now (first command, lockstep, pacing)."""
+        if self.command_step is None and self.wait_for_command:
+            return False
+        if self.lockstep and not self.answered and not self.free_running:
+            if (self.lockstep_timeout > 0.0 and self.command_step is not None
+                    and now - self._published_at > self.lockstep_timeout * 1e9):
+                self.free_running = True
+                self.get_logger().error(
+                    f'no effort command answered the state at t = '
+                    f'{self.arm.time:.3f} s within {self.lockstep_timeout} s (wall): stepping '
+                    'without waiting until commands answer again')
+            else:
+                return False
+        if self.real_time_factor == 0.0:
+            return True
+        if self._pace_start is None:
+            self._pace_start = now
+        allowed = int((now - self._pace_start) * self.real_time_factor // self.step_ns)
+        if allowed - self._pace_steps > MAX_CATCH_UP:
+            self._pace_steps = allowed - MAX_CATCH_UP   # slip: the wall clock ran ahead
+        return self._pace_steps < allowed
+
+    def try_step(self):
+        """Run every step that may run now, publishing the state after each."""
+        for _ in range(MAX_CATCH_UP):
+            if not self.may_step(self.steady.now().nanoseconds):
+                return
+            self.applied = self.effort_for_step()
+            self.arm.step(self.applied)
+            self._pace_steps += 1
+            warnings = sum(self.arm.data.warning[w].number for w in BAD_STATE_WARNINGS)
+            if warnings != self._warnings:
+                self._warnings = warnings
+                self.get_logger().error(
+                    f'the simulation diverged at t = {self.arm.time:.3f} s (MuJoCo reset the '
+                    'arm to q = 0 at rest); check the effort commands and gains')
+            self.publish_state()
+
+    def on_timer(self):
+        now = self.steady.now().nanoseconds
+        if self.command_step is None and self.wait_for_command:
+            if now - self._published_at > 100_000_000:
+                self.publish_state()
+            return
+        self.try_step()
+
+    def publish_state(self):
+        ns = self.arm.steps * self.step_ns
+        stamp = ClockMsg().clock
+        stamp.sec, stamp.nanosec = ns // 1_000_000_000, ns % 1_000_000_000
+        self.clock_publisher.publish(ClockMsg(clock=stamp))
+        q, qd = self.arm.measure()
+        msg = JointState()
+        msg.header.stamp = stamp
+        msg.name = self.joint_names
+        msg.position = [float(v) for v in q]
+        msg.velocity = [float(v) for v in qd]
+        msg.effort = [float(v) for v in self.applied]
+        self.state_publisher.publish(msg)
+        self.answered = False
+        self._published_at = self.steady.now().nanoseconds
+
+
+def main(args=None):
+    return run_node(SimArmNode, args)
+
+
+if __name__ == '__main__':
+    raise SystemExit(main())
