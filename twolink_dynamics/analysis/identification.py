@@ -83,21 +83,26 @@ def parameter_names(friction=True):
     return BASE_PARAMETERS + (FRICTION_PARAMETERS if friction else ())
 
 
-def fit(q, qd, qdd, tau, friction=True, prior: RobotParams = None) -> Fit:
+def fit(q, qd, qdd, tau, friction=True, prior: RobotParams = None, min_speed=0.0) -> Fit:
     """
     Fit the base (and friction) parameters to measured torques ``tau`` (N, 2).
 
     Columns the data does not excite (RMS below EXCITATION_THRESHOLD of the largest) are
     left out and named in ``not_excited``; ``prior`` (the nominal robot) gives the
-    residual before the fit.
+    residual before the fit. With friction, a joint's equation is left out of the fit where
+    that joint moves slower than ``min_speed`` [rad/s]: around a velocity reversal Coulomb
+    friction is not sign(qd) fc (stiction, sampling), and those samples would bias it.
     """
     tau = np.asarray(tau, dtype=float)
     y = regressor(q, qd, qdd, friction)
     if tau.shape != y.shape[:2]:
         raise IdentificationError(f'tau must be {y.shape[:2]}, got {tau.shape}')
     names = parameter_names(friction)
-    matrix = y.reshape(-1, len(names))
-    target = tau.reshape(-1)
+    keep = np.ones(tau.shape, dtype=bool)
+    if friction and min_speed > 0.0:
+        keep = np.abs(np.asarray(qd, dtype=float)) >= min_speed
+    matrix = y[keep]
+    target = tau[keep]
     column_rms = np.sqrt(np.mean(matrix ** 2, axis=0))
     excited = column_rms > EXCITATION_THRESHOLD * max(column_rms.max(), 1e-300)
     used = [n for n, e in zip(names, excited) if e]
@@ -119,7 +124,7 @@ def fit(q, qd, qdd, tau, friction=True, prior: RobotParams = None) -> Fit:
         before = tau - y @ theta_prior
     else:
         before = tau
-    after = residual.reshape(tau.shape)
+    after = tau - y[..., excited] @ theta
     return Fit(tuple(used), dict(zip(used, theta.tolist())), dict(zip(used, std.tolist())),
                tuple(n for n, e in zip(names, excited) if not e), condition,
                np.sqrt(np.mean(before ** 2, axis=0)), np.sqrt(np.mean(after ** 2, axis=0)),

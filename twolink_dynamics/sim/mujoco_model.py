@@ -29,6 +29,7 @@ ROD_AXIAL_INERTIA = 1e-12
 #: Principal moments of a point mass [kg m^2]: MuJoCo needs them > 0, no joint sees them.
 POINT_INERTIA = 1e-12
 INTEGRATORS = ('RK4', 'implicitfast', 'Euler')
+FRICTION_MODELS = ('mujoco', 'explicit')
 JOINT_NAMES = ('joint1', 'joint2')
 
 
@@ -42,6 +43,10 @@ class SimOptions(NamedTuple):
     mass_scale: float = 1.0                             # scales m1, m2 and link inertias
     timestep: float = 1e-3                              # [s]
     integrator: str = 'RK4'
+    # 'mujoco': joint damping and frictionloss (MuJoCo's soft constraint); 'explicit':
+    # -fv qd - fc sign(qd) from the state at each step, the textbook model identification
+    # assumes.
+    friction_model: str = 'mujoco'
 
 
 def _check_options(options: SimOptions):
@@ -58,6 +63,9 @@ def _check_options(options: SimOptions):
         raise ValueError(f'mass_scale must be > 0, got {options.mass_scale}')
     if not (np.isfinite(options.timestep) and 0.0 < options.timestep <= 0.1):
         raise ValueError(f'timestep must be in (0, 0.1] s, got {options.timestep}')
+    if options.friction_model not in FRICTION_MODELS:
+        raise ValueError(f'friction_model must be one of {FRICTION_MODELS}, got '
+                         f'{options.friction_model!r}')
     if options.integrator not in INTEGRATORS:
         raise ValueError(f'integrator must be one of {INTEGRATORS}, got {options.integrator!r}')
 
@@ -93,12 +101,13 @@ def mjcf(params: RobotParams, options: SimOptions = SimOptions()) -> str:
         payloads += _point_mass('extra_payload', options.extra_payload_mass,
                                 a2 + options.extra_payload_offset[0],
                                 options.extra_payload_offset[1])
+    in_mujoco = options.friction_model == 'mujoco'
     joints = []
     for k in range(2):
         joints.append(
             f'name="{JOINT_NAMES[k]}" type="hinge" axis="0 0 1" '
-            f'damping="{_f(options.viscous_friction[k])}" '
-            f'frictionloss="{_f(options.coulomb_friction[k])}"')
+            f'damping="{_f(options.viscous_friction[k] if in_mujoco else 0.0)}" '
+            f'frictionloss="{_f(options.coulomb_friction[k] if in_mujoco else 0.0)}"')
     return f"""<mujoco model="twolink_jaeri_m_89_219">
   <compiler angle="radian" inertiafromgeom="false" autolimits="true"/>
   <option timestep="{_f(options.timestep)}" integrator="{options.integrator}"
@@ -188,6 +197,11 @@ class SimArm:
 
     def step(self, effort):
         """Apply ``effort`` [N m] at the joints for one step."""
+        effort = np.asarray(effort, dtype=float)
+        if self.options.friction_model == 'explicit':
+            qd = self.data.qvel
+            effort = (effort - np.asarray(self.options.viscous_friction) * qd
+                      - np.asarray(self.options.coulomb_friction) * np.sign(qd))
         self.data.qfrc_applied[:] = effort
         mujoco.mj_step(self.model, self.data)
         self.steps += 1

@@ -85,11 +85,15 @@ def main(argv=None):
     parser.add_argument('--topic', default='/joint_states')
     parser.add_argument('--joints', nargs=2, default=['joint1', 'joint2'])
     parser.add_argument('--differentiator', choices=DIFFERENTIATORS, default='savgol')
-    parser.add_argument('--window', type=int, default=21, help='Savitzky-Golay window [samples]')
+    parser.add_argument('--window', type=int, default=41,
+                        help='Savitzky-Golay window [samples] (41: 40 ms at 1 kHz)')
     parser.add_argument('--polyorder', type=int, default=3)
     parser.add_argument('--plots', default=None, help='folder for the plots')
     parser.add_argument('--identify', default=None, metavar='OUT.yaml',
                         help='fit the base parameters and write a robot file')
+    parser.add_argument('--min-speed', type=float, default=0.05,
+                        help='with friction, leave out samples of a joint slower than this '
+                        '[rad/s] (velocity reversals)')
     parser.add_argument('--no-friction', action='store_true',
                         help='fit without viscous/Coulomb friction terms')
     args = parser.parse_args(sys.argv[1:] if argv is None else argv)
@@ -114,7 +118,7 @@ def main(argv=None):
     if args.identify:
         try:
             result = fit(data.q, qd, qdd, data.effort, friction=not args.no_friction,
-                         prior=robot)
+                         prior=robot, min_speed=args.min_speed)
         except IdentificationError as exc:
             print(f'compare_measured: {exc}', file=sys.stderr)
             return 2
