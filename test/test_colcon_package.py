@@ -16,7 +16,7 @@ ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 PACKAGE_FILES = ['package.xml', 'setup.py', 'setup.cfg', 'pytest.ini', 'README.md',
                  'resource', 'twolink_dynamics', 'config', 'test']
 EXECUTABLES = ['trajectory_node', 'dynamics_node', 'bag_recorder', 'bag_player', 'run_case',
-               'bag_tools', 'make_reference_bags']
+               'bag_tools', 'make_reference_bags', 'compare_measured']
 
 
 def colcon(workspace, *args):
