@@ -33,6 +33,14 @@ class RosGraph:
         """Spin the in-test nodes until ``predicate()`` holds; return whether it did."""
         return wait_until(predicate, timeout, lambda t: self.executor.spin_once(t))
 
+    def assert_refuses(self, module, args, named):
+        """Start a node with bad ``args``; it must exit 2 naming ``named``, no traceback."""
+        process = self.start(module, *args)
+        assert process.wait(30) == 2
+        output = process.output()
+        assert 'refused to start' in output and named in output, output
+        assert 'Traceback' not in output
+
     def spin_for(self, seconds):
         self.spin_until(lambda: False, seconds)
 

@@ -232,11 +232,7 @@ def test_trajectory_input_uses_exact_accelerations_and_rejects_bad_points(ros_gr
     ('trajectory_node', [], "'case'"),
 ])
 def test_bad_parameters_are_refused_at_start(node, args, named, ros_graph):
-    process = ros_graph.start(node, *args)
-    assert process.wait(30) == 2
-    output = process.output()
-    assert 'refused to start' in output and named in output, output
-    assert 'Traceback' not in output
+    ros_graph.assert_refuses(node, args, named)
 
 
 @pytest.mark.ros

@@ -125,11 +125,7 @@ def test_closed_loop_tracks_holds_when_feedforward_stops_and_records(ros_graph, 
     ('effort_controller', ['-p', 'max_age:=0.0'], "'max_age'"),
 ])
 def test_bad_parameters_are_refused(node, args, named, ros_graph):
-    process = ros_graph.start(node, *args)
-    assert process.wait(30) == 2
-    output = process.output()
-    assert 'refused to start' in output and named in output, output
-    assert 'Traceback' not in output
+    ros_graph.assert_refuses(node, args, named)
 
 
 @pytest.mark.ros

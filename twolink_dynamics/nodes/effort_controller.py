@@ -19,7 +19,7 @@ from std_msgs.msg import Float64MultiArray
 from ..control.pd_feedforward import EffortController
 from ..model.setpoint_stream import joint_indices, pick, Rejected
 from ..ros.node_main import EXECUTORS, run_node
-from ..ros.params import declare, declare_joint_names, ParameterError
+from ..ros.params import declare, declare_joint_names, declare_joint_pair, ParameterError
 from ..ros.qos import STREAM_QOS
 from ..ros.throttled_log import ThrottledLog
 
@@ -30,14 +30,6 @@ def stamp_to_ns(stamp) -> int:
     return stamp.sec * 1_000_000_000 + stamp.nanosec
 
 
-def _gains(node, name, default, description):
-    values = [float(v) for v in declare(node, name, list(default), description)]
-    if len(values) != 2 or not all(math.isfinite(v) and v >= 0.0 for v in values):
-        raise ParameterError(f'parameter {name!r} needs two finite values >= 0 '
-                             f'(joint 1, joint 2), got {values}')
-    return values
-
-
 class EffortControllerNode(Node):
     """Tracks joint_setpoints with PD + feedforward_effort, publishes the effort command."""
 
@@ -46,8 +38,8 @@ class EffortControllerNode(Node):
     def __init__(self):
         super().__init__(self.NODE_NAME)
         self.joint_names = declare_joint_names(self)
-        kp = _gains(self, 'kp', (100.0, 100.0), 'proportional gains [N m/rad]')
-        kd = _gains(self, 'kd', (10.0, 10.0), 'derivative gains [N m s/rad]')
+        kp = declare_joint_pair(self, 'kp', 'proportional gains [N m/rad]', 0.0, (100.0, 100.0))
+        kd = declare_joint_pair(self, 'kd', 'derivative gains [N m s/rad]', 0.0, (10.0, 10.0))
         use_feedforward = declare(self, 'use_feedforward', True,
                                   'add feedforward_effort to the PD effort')
         max_age = declare(self, 'max_age', 0.05, 'a setpoint older than this [s] than the '

@@ -22,7 +22,8 @@ from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray
 
 from ..ros.node_main import EXECUTORS, run_node
-from ..ros.params import declare, declare_joint_names, declare_robot_params, ParameterError
+from ..ros.params import (declare, declare_joint_names, declare_joint_pair,
+                          declare_robot_params, ParameterError)
 from ..ros.qos import STREAM_QOS
 from ..ros.throttled_log import ThrottledLog
 from ..sim.mujoco_model import INTEGRATORS, SimArm, SimOptions
@@ -35,15 +36,6 @@ CLOCK_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=10,
 MAX_CATCH_UP = 20
 BAD_STATE_WARNINGS = (mujoco.mjtWarning.mjWARN_BADQACC, mujoco.mjtWarning.mjWARN_BADQVEL,
                       mujoco.mjtWarning.mjWARN_BADQPOS)
-
-
-def _pair(node, name, description, low=0.0, default=(0.0, 0.0)):
-    values = declare(node, name, [float(v) for v in default], description)
-    values = [float(v) for v in values]
-    if len(values) != 2 or not all(math.isfinite(v) and v >= low for v in values):
-        raise ParameterError(f'parameter {name!r} needs two finite values >= {low} '
-                             f'(joint 1, joint 2), got {values}')
-    return values
 
 
 class SimArmNode(Node):
@@ -63,14 +55,15 @@ class SimArmNode(Node):
         self.real_time_factor = declare(
             self, 'real_time_factor', 1.0, 'simulated seconds per wall second; 0: as fast as '
             'possible', 0.0, 1000.0)
-        q0 = _pair(self, 'initial_positions', 'initial joint angles [rad]', -math.inf)
-        qd0 = _pair(self, 'initial_velocities', 'initial joint velocities [rad/s]', -math.inf)
-        viscous = _pair(self, 'viscous_friction', 'viscous friction per joint [N m s/rad]')
-        coulomb = _pair(self, 'coulomb_friction', 'Coulomb friction per joint [N m]')
+        pair = declare_joint_pair
+        q0 = pair(self, 'initial_positions', 'initial joint angles [rad]', -math.inf)
+        qd0 = pair(self, 'initial_velocities', 'initial joint velocities [rad/s]', -math.inf)
+        viscous = pair(self, 'viscous_friction', 'viscous friction per joint [N m s/rad]')
+        coulomb = pair(self, 'coulomb_friction', 'Coulomb friction per joint [N m]')
         extra_mass = declare(self, 'extra_payload_mass', 0.0, 'point mass at the tip of link 2 '
                              'that the model does not know [kg]', 0.0, 1e6)
-        extra_offset = _pair(self, 'extra_payload_offset', 'its offset from the tip along x2, '
-                             'y2 [m]', -math.inf)
+        extra_offset = pair(self, 'extra_payload_offset', 'its offset from the tip along x2, '
+                            'y2 [m]', -math.inf)
         mass_scale = declare(self, 'mass_scale', 1.0, 'scale of m1, m2 and the link inertias '
                              'the model does not know', 1e-6, 1e6)
         noise = [declare(self, 'position_noise', 0.0, 'std. dev. of the measured position '

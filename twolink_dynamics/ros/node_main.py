@@ -23,6 +23,18 @@ def make_executor(kind: str):
     raise ParameterError(f"parameter 'executor' must be one of {EXECUTORS}, got {kind!r}")
 
 
+def _create(node_class):
+    """Create the node and its executor; (None, None) after printing why it refused."""
+    try:
+        node = node_class()
+    except ParameterError as exc:
+        print(f'[{node_class.NODE_NAME}] refused to start: {exc}', file=sys.stderr)
+        return None, None
+    executor = make_executor(node.executor_kind)
+    executor.add_node(node)
+    return node, executor
+
+
 def run_node(node_class, args=None):
     """
     Create ``node_class`` and spin it until it finishes or is interrupted; return exit code.
@@ -34,13 +46,9 @@ def run_node(node_class, args=None):
     rclpy.init(args=args)
     node = None
     try:
-        try:
-            node = node_class()
-        except ParameterError as exc:
-            print(f'[{node_class.NODE_NAME}] refused to start: {exc}', file=sys.stderr)
+        node, executor = _create(node_class)
+        if node is None:
             return 2
-        executor = make_executor(node.executor_kind)
-        executor.add_node(node)
         done = getattr(node, 'done', None)
         try:
             if done is not None:
@@ -74,13 +82,9 @@ def run_draining_node(node_class, args=None, quiet_period=0.3):
                 for sig in (signal.SIGINT, signal.SIGTERM)}
     node = None
     try:
-        try:
-            node = node_class()
-        except ParameterError as exc:
-            print(f'[{node_class.NODE_NAME}] refused to start: {exc}', file=sys.stderr)
+        node, executor = _create(node_class)
+        if node is None:
             return 2
-        executor = make_executor(node.executor_kind)
-        executor.add_node(node)
         while not stop and node.exit_code == 0:
             executor.spin_once(timeout_sec=0.1)
         last, quiet_since = node.activity(), time.monotonic()

@@ -92,3 +92,12 @@ def declare_joint_names(node, default=('joint1', 'joint2')):
         raise ParameterError(
             f"parameter 'joint_names' must hold two distinct non-empty names, got {names}")
     return names
+
+
+def declare_joint_pair(node, name, description, low=0.0, default=(0.0, 0.0)):
+    """Declare a per-joint pair of finite values >= ``low`` (joint 1, joint 2); return it."""
+    values = [float(v) for v in declare(node, name, [float(v) for v in default], description)]
+    if len(values) != 2 or not all(math.isfinite(v) and v >= low for v in values):
+        raise ParameterError(f'parameter {name!r} needs two finite values >= {low} '
+                             f'(joint 1, joint 2), got {values}')
+    return values
