@@ -8,7 +8,7 @@ node's clock at reception. The run's parameters (robot, case) go into the bag's 
 import json
 
 from rclpy.node import Node
-from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
+from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
 from ..bag.typestore import BagError
 from ..bag.writer import BagWriter
@@ -108,7 +108,10 @@ class BagRecorder(Node):
                            for p in publishers)
             latched = all(p.qos_profile.durability == DurabilityPolicy.TRANSIENT_LOCAL
                           for p in publishers)
+            # Keep all (reliable): a recorder that falls behind makes the writers resend
+            # instead of dropping what its queue could not hold.
             qos = QoSProfile(
+                history=HistoryPolicy.KEEP_ALL if reliable else HistoryPolicy.KEEP_LAST,
                 depth=STREAM_DEPTH,
                 reliability=ReliabilityPolicy.RELIABLE if reliable
                 else ReliabilityPolicy.BEST_EFFORT,

@@ -18,17 +18,17 @@ RUN_TOPICS = {
 
 
 class Collector(Node):
-    """Stores the messages of ``topics`` in arrival order, per topic."""
+    """Stores the messages of ``topics`` in arrival order, per topic (``qos`` overrides)."""
 
-    def __init__(self, topics=None, name='twolink_collector', context=None):
+    def __init__(self, topics=None, name='twolink_collector', context=None, qos=None):
         super().__init__(name, context=context)
         topics = dict(RUN_TOPICS if topics is None else topics)
         self.messages = {topic: [] for topic in topics}
         self.subscriptions_by_topic = {}
         for topic, msg_type in topics.items():
-            qos = DIAGNOSTICS_QOS if topic == '/diagnostics' else STREAM_QOS
+            profile = DIAGNOSTICS_QOS if topic == '/diagnostics' else (qos or STREAM_QOS)
             self.subscriptions_by_topic[topic] = self.create_subscription(
-                msg_type, topic, self._keeper(topic), qos)
+                msg_type, topic, self._keeper(topic), profile)
 
     def _keeper(self, topic):
         store = self.messages[topic]

@@ -1,0 +1,98 @@
+"""Node latency: setpoint -> feedforward_effort across processes, against a bare relay."""
+
+import json
+import os
+import time
+
+import numpy as np
+
+from twolink_dynamics.config_paths import config_dir
+from twolink_dynamics.ros.processes import isolated_env, ProcessGroup
+
+TARGETS = {
+    'relay': ('bench.relay_node', []),
+    'dynamics_node': ('twolink_dynamics.nodes.dynamics_node', ['--params-file', None]),
+}
+
+
+def _wait_file(path, timeout):
+    deadline = time.monotonic() + timeout
+    while time.monotonic() < deadline:
+        if os.path.exists(path):
+            return True
+        time.sleep(0.02)
+    return False
+
+
+def run_one(target, executor, duration, rate, domain_id, work_dir):
+    """One run: sender -> target node -> receiver; returns counts and latency statistics."""
+    count = int(round(duration * rate))
+    tag = f'{target}-{executor}'
+    run_dir = os.path.join(work_dir, tag)
+    os.makedirs(run_dir, exist_ok=True)
+    ready_file = os.path.join(run_dir, 'ready')
+    go_file = os.path.join(run_dir, 'go')
+    sender_out = os.path.join(run_dir, 'sender.json')
+    receiver_out = os.path.join(run_dir, 'receiver.npz')
+    module, extra = TARGETS[target]
+    extra = [os.path.join(config_dir(), 'paper_robot.yaml') if a is None else a
+             for a in extra]
+    result = {'target': target, 'executor': executor, 'expected': count}
+    with ProcessGroup(env=isolated_env(domain_id), log_dir=run_dir) as group:
+        group.start(module, [*extra, '-p', f'executor:={executor}'], name=target)
+        receiver = group.start('bench.latency_peers', [
+            '-p', 'role:=receiver', '-p', f'count:={count}', '-p', f'ready_file:={ready_file}',
+            '-p', f'out_file:={receiver_out}', '-p', f'timeout:={duration + 90.0}'],
+            name='receiver')
+        sender = group.start('bench.latency_peers', [
+            '-p', 'role:=sender', '-p', f'count:={count}', '-p', f'rate:={float(rate)}',
+            '-p', f'go_file:={go_file}', '-p', f'out_file:={sender_out}',
+            '-p', 'timeout:=60.0'], name='sender')
+        result['ready'] = _wait_file(ready_file, 30.0)
+        time.sleep(1.0)                         # let discovery of every endpoint settle
+        with open(go_file, 'w') as stream:
+            stream.write('go\n')
+        try:
+            sender.wait(duration + 60.0)
+        except Exception:                        # noqa: B902 - stopped below
+            pass
+        deadline = time.monotonic() + 5.0
+        while receiver.poll() is None and time.monotonic() < deadline:
+            time.sleep(0.05)
+        group.stop_all()
+    try:
+        with open(sender_out) as stream:
+            result.update(json.load(stream))
+    except (OSError, ValueError):
+        result['sent'] = 0
+    try:
+        data = np.load(receiver_out)
+        stamps, received = data['stamps'], data['received']
+    except (OSError, ValueError, KeyError):
+        stamps = received = np.zeros(0, dtype=np.int64)
+    result['received'] = int(len(np.unique(stamps)))
+    result['duplicates'] = int(len(stamps) - len(np.unique(stamps)))
+    latency_us = (received - stamps) / 1e3
+    if len(latency_us):
+        result['p50_us'] = float(np.percentile(latency_us, 50))
+        result['p99_us'] = float(np.percentile(latency_us, 99))
+        result['max_us'] = float(latency_us.max())
+    result['lost'] = int(result.get('sent', 0) - result['received'])
+    return result
+
+
+def run(duration, work_dir, domain_base=200, rate=1000.0, log=print):
+    results = []
+    domain = domain_base
+    for executor in ('single_threaded', 'events'):
+        for target in ('relay', 'dynamics_node'):
+            log(f'  latency: {target} with {executor}, {duration:.0f} s at {rate:.0f} Hz')
+            results.append(run_one(target, executor, duration, rate, domain, work_dir))
+            log(f'    {results[-1]}')
+            domain += 1
+    return results
+
+
+if __name__ == '__main__':
+    import tempfile
+    print(run(3.0, tempfile.mkdtemp(prefix='bench-latency-')))

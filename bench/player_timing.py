@@ -1,0 +1,100 @@
+"""Player: replayed inter-message intervals against the recorded ones."""
+
+import os
+import time
+
+import numpy as np
+from rclpy.serialization import serialize_message
+from sensor_msgs.msg import JointState
+
+from twolink_dynamics.bag.writer import BagWriter
+from twolink_dynamics.ros.processes import isolated_env, ProcessGroup
+
+TOPIC = '/feedforward_effort'
+
+
+def make_bag(path, duration, seed=4):
+    """Write a JointState bag at 1 kHz on average, intervals uniform in [0.5, 1.5] ms."""
+    rng = np.random.default_rng(seed)
+    n = int(round(duration * 1000))
+    intervals = rng.integers(500_000, 1_500_001, n - 1)
+    offsets = np.concatenate([[0], np.cumsum(intervals)]).astype(np.int64)
+    start_ns = 1_700_000_000 * 1_000_000_000
+    msg = JointState()
+    msg.name = ['joint1', 'joint2']
+    with BagWriter(path, overwrite=True) as writer:
+        writer.add_topic(TOPIC, 'sensor_msgs/msg/JointState')
+        for k, offset in enumerate(offsets):
+            msg.header.stamp.sec = int(k // 1_000_000_000)
+            msg.header.stamp.nanosec = int(k % 1_000_000_000)
+            msg.effort = [float(k), 0.0]
+            writer.write(TOPIC, int(start_ns + offset), serialize_message(msg))
+    return offsets
+
+
+def _receive(group, run_dir, count, timeout):
+    ready = os.path.join(run_dir, 'ready')
+    out = os.path.join(run_dir, 'receiver.npz')
+    receiver = group.start('bench.latency_peers', [
+        '-p', 'role:=receiver', '-p', f'count:={count}', '-p', f'ready_file:={ready}',
+        '-p', f'out_file:={out}', '-p', f'timeout:={timeout}'], name='receiver')
+    return receiver, ready, out
+
+
+def _errors(offsets, out):
+    try:
+        received = np.load(out)['received']
+    except (OSError, ValueError, KeyError):
+        received = np.zeros(0, dtype=np.int64)
+    result = {'expected': int(len(offsets)), 'received': int(len(received))}
+    if len(received) == len(offsets) and len(offsets) > 1:
+        error_us = np.abs(np.diff(received) - np.diff(offsets)) / 1e3
+        result.update(p50_us=float(np.percentile(error_us, 50)),
+                      p99_us=float(np.percentile(error_us, 99)),
+                      max_us=float(error_us.max()),
+                      recorded_p50_interval_us=float(np.median(np.diff(offsets)) / 1e3))
+    return result
+
+
+def run(duration, work_dir, domain_base=220, log=print):
+    bag = os.path.join(work_dir, 'player-bag')
+    offsets = make_bag(bag, duration)
+    schedule = os.path.join(work_dir, 'schedule.npy')
+    np.save(schedule, offsets)
+    results = {}
+    for domain, kind in ((domain_base, 'baseline'), (domain_base + 1, 'bag_player')):
+        log(f'  player timing: {kind}, {duration:.0f} s')
+        run_dir = os.path.join(work_dir, f'player-{kind}')
+        os.makedirs(run_dir, exist_ok=True)
+        with ProcessGroup(env=isolated_env(domain), log_dir=run_dir) as group:
+            receiver, ready, out = _receive(group, run_dir, len(offsets), duration + 90.0)
+            deadline = time.monotonic() + 30.0
+            while not os.path.exists(ready) and time.monotonic() < deadline:
+                time.sleep(0.02)
+            # receiver readiness first, so the player's wait_for_subscribers sees it
+            if kind == 'bag_player':
+                source = group.start('twolink_dynamics.nodes.bag_player', [
+                    '-p', f'bag:={bag}', '-p', 'wait_for_subscribers:=1'], name='player')
+            else:
+                go = os.path.join(run_dir, 'go')
+                source = group.start('bench.latency_peers', [
+                    '-p', 'role:=sender', '-p', f'count:={len(offsets)}',
+                    '-p', f'schedule_file:={schedule}', '-p', f'go_file:={go}',
+                    '-p', 'timeout:=60.0', '-r', f'joint_setpoints:={TOPIC}'], name='sender')
+                open(go, 'w').close()
+            try:
+                source.wait(duration + 60.0)
+            except Exception:                    # noqa: B902 - stopped below
+                pass
+            deadline = time.monotonic() + 5.0
+            while receiver.poll() is None and time.monotonic() < deadline:
+                time.sleep(0.05)
+            group.stop_all()
+        results[kind] = _errors(offsets, out)
+        log(f'    {results[kind]}')
+    return results
+
+
+if __name__ == '__main__':
+    import tempfile
+    print(run(3.0, tempfile.mkdtemp(prefix='bench-player-')))
