@@ -16,10 +16,15 @@ from ..ros.qos import DIAGNOSTICS_QOS, STREAM_QOS
 from ..ros.throttled_log import ThrottledLog
 
 INPUTS = ('joint_states', 'joint_trajectory')
+INF = float('inf')
 FEEDFORWARD_TOPIC = 'feedforward_effort'
 #: Topic of each part; TOTAL is feedforward_effort itself.
 PART_TOPICS = {part: FEEDFORWARD_TOPIC if part == 'total' else f'{FEEDFORWARD_TOPIC}/{part}'
                for part in PARTS}
+
+
+PUBLISH_ORDER = ('total',) + tuple(p for p in PARTS if p != 'total')
+PART_INDEX = {part: i for i, part in enumerate(PARTS)}
 
 
 def stamp_to_ns(stamp) -> int:
@@ -66,6 +71,7 @@ class DynamicsNode(Node):
 
         self.publishers_by_part = {part: self.create_publisher(JointState, topic, STREAM_QOS)
                                    for part, topic in PART_TOPICS.items()}
+        self._outputs = {part: JointState(name=self.joint_names) for part in PARTS}
         self.command_publisher = (
             self.create_publisher(Float64MultiArray, self.command_topic, STREAM_QOS)
             if self.command_topic else None)
@@ -123,7 +129,7 @@ class DynamicsNode(Node):
     def compute_and_publish(self, sample, header):
         parts = torque_split_one(self.robot, sample.q, sample.qd, sample.qdd)
         total = parts[-1]
-        if not all(abs(v) < float('inf') for v in total):
+        if not (abs(total[0]) < INF and abs(total[1]) < INF):
             self.reject(Rejected('non_finite_result',
                                  f'torque is not finite for q={sample.q} qd={sample.qd} '
                                  f'qdd={sample.qdd}'), sample.stamp_ns)
@@ -132,11 +138,12 @@ class DynamicsNode(Node):
         self.accepted += 1
         if sample.new_stream:
             self.streams_started += 1
-        for part, values in zip(PARTS, parts):
-            msg = JointState()
+        # TOTAL first (what a controller waits for), then the diagnostic parts; the messages
+        # are built once and refilled, since publish() serializes them at once.
+        for part in PUBLISH_ORDER:
+            msg = self._outputs[part]
             msg.header = header
-            msg.name = self.joint_names
-            msg.effort = list(values)
+            msg.effort = parts[PART_INDEX[part]]
             self.publishers_by_part[part].publish(msg)
         if self.command_publisher is not None:
             self.command_publisher.publish(Float64MultiArray(data=list(total)))

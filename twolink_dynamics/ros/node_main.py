@@ -52,7 +52,11 @@ def run_node(node_class, args=None):
         done = getattr(node, 'done', None)
         try:
             if done is not None:
-                executor.spin_until_future_complete(done)
+                # Not spin_until_future_complete: in rclpy 7.1.6 it adds a done-callback to
+                # the future on every wake-up, so a long-running node grows without bound
+                # (ros2/rclpy#1371).
+                while not done.done() and rclpy.ok():
+                    executor.spin_once(timeout_sec=0.1)
             else:
                 executor.spin()
         except (KeyboardInterrupt, ExternalShutdownException):
