@@ -160,3 +160,15 @@ def test_dump_round_trips_values_printed_in_exponent_notation(tmp_path, params):
     path = str(tmp_path / 'dumped.yaml')
     dump_robot_params(params, path)
     assert load_robot_params(path) == params
+
+
+def test_exponent_floats_without_a_dot_load_as_rcl_reads_them(tmp_path):
+    """Read 1e-5 as a double, as ROS 2 does (plain PyYAML would read it as a string)."""
+    path = tmp_path / 'robot.yaml'
+    path.write_text('/**:\n  ros__parameters:\n    m2: 1e-5\n    payload_mass: 2E+1\n'
+                    "    a2: '1.0'\n")
+    with pytest.raises(RobotParamsError, match="'a2'"):
+        load_robot_params(str(path))      # a quoted value stays a string and is refused
+    path.write_text('/**:\n  ros__parameters:\n    m2: 1e-5\n    payload_mass: 2E+1\n')
+    params = load_robot_params(str(path))
+    assert params.m2 == 1e-5 and params.payload_mass == 20.0

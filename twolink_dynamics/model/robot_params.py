@@ -2,6 +2,7 @@
 
 from dataclasses import asdict, dataclass, fields
 import math
+import re
 from typing import Optional
 
 import yaml
@@ -19,6 +20,16 @@ PARAMETER_DOCS = {
     'payload_offset_x': 'payload position along x2 from the tip of link 2 [m]',
     'payload_offset_y': 'payload position along y2 from the tip of link 2 [m]',
 }
+
+
+class _Yaml12FloatLoader(yaml.SafeLoader):
+    """SafeLoader that also reads ``1e-5`` (no dot) as a float, as rcl's parser does."""
+
+
+_Yaml12FloatLoader.add_implicit_resolver(
+    'tag:yaml.org,2002:float',
+    re.compile(r'^[-+]?(?:[0-9]+(?:\.[0-9]*)?|\.[0-9]+)[eE][-+]?[0-9]+$'),
+    list('-+0123456789.'))
 
 
 class RobotParamsError(ValueError):
@@ -137,7 +148,7 @@ def load_robot_params(path: str, node_names=('dynamics_node',)) -> RobotParams:
     """
     try:
         with open(path, 'r', encoding='utf-8') as stream:
-            document = yaml.safe_load(stream)
+            document = yaml.load(stream, Loader=_Yaml12FloatLoader)
     except OSError as exc:
         raise RobotParamsError(f'cannot read robot parameter file {path!r}: {exc}') from None
     except yaml.YAMLError as exc:
