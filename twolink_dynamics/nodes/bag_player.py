@@ -7,7 +7,6 @@ any message type that is installed can be replayed. Publishers use the recorded 
 
 import time
 
-from builtin_interfaces.msg import Time
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from rclpy.task import Future
@@ -19,6 +18,7 @@ from ..ros.message_types import message_class
 from ..ros.node_main import EXECUTORS, run_node
 from ..ros.params import declare, ParameterError
 from ..ros.qos import STREAM_DEPTH
+from ..ros.stamps import ns_to_time
 
 
 def recorded_qos(profiles):
@@ -131,16 +131,12 @@ class BagPlayer(Node):
             if delay > 0:
                 time.sleep(delay)
             if self.clock_publisher is not None:
-                self.clock_publisher.publish(Clock(clock=_time_msg(stamp_ns)))
+                self.clock_publisher.publish(Clock(clock=ns_to_time(stamp_ns)))
             self.publishers_by_topic[topic].publish(raw)
             self.published[topic] += 1
 
     def close(self):
         self.reader.close()
-
-
-def _time_msg(ns):
-    return Time(sec=ns // 1_000_000_000, nanosec=ns % 1_000_000_000)
 
 
 def main(args=None):

@@ -13,6 +13,7 @@ from ..model.torque_split import PARTS, torque_split_one
 from ..ros.node_main import EXECUTORS, run_node
 from ..ros.params import declare, declare_joint_names, declare_robot_params, ParameterError
 from ..ros.qos import DIAGNOSTICS_QOS, STREAM_QOS
+from ..ros.stamps import stamp_to_ns
 from ..ros.throttled_log import ThrottledLog
 
 INPUTS = ('joint_states', 'joint_trajectory')
@@ -25,10 +26,6 @@ PART_TOPICS = {part: FEEDFORWARD_TOPIC if part == 'total' else f'{FEEDFORWARD_TO
 
 PUBLISH_ORDER = ('total',) + tuple(p for p in PARTS if p != 'total')
 PART_INDEX = {part: i for i, part in enumerate(PARTS)}
-
-
-def stamp_to_ns(stamp) -> int:
-    return stamp.sec * 1_000_000_000 + stamp.nanosec
 
 
 class DynamicsNode(Node):

@@ -21,13 +21,10 @@ from ..model.setpoint_stream import joint_indices, pick, Rejected
 from ..ros.node_main import EXECUTORS, run_node
 from ..ros.params import declare, declare_joint_names, declare_joint_pair, ParameterError
 from ..ros.qos import STREAM_QOS
+from ..ros.stamps import stamp_to_ns
 from ..ros.throttled_log import ThrottledLog
 
 FEEDFORWARD_USED_TOPIC = 'effort_controller/feedforward_used'
-
-
-def stamp_to_ns(stamp) -> int:
-    return stamp.sec * 1_000_000_000 + stamp.nanosec
 
 
 class EffortControllerNode(Node):

@@ -3,7 +3,7 @@
 from fractions import Fraction
 import math
 
-from builtin_interfaces.msg import Duration, Time
+from builtin_interfaces.msg import Duration
 from rclpy.duration import Duration as RclDuration
 from rclpy.node import Node
 from rclpy.parameter import Parameter
@@ -16,10 +16,7 @@ from ..model.paper_cases import PAPER_CASES
 from ..ros.node_main import EXECUTORS, run_node
 from ..ros.params import declare, declare_joint_names, ParameterError
 from ..ros.qos import STREAM_QOS
-
-
-def ns_to_time(ns: int) -> Time:
-    return Time(sec=ns // 1_000_000_000, nanosec=ns % 1_000_000_000)
+from ..ros.stamps import ns_to_time
 
 
 def resolve_motion(case, start, goal, duration, average_speed, peak_speed):
