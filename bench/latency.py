@@ -1,11 +1,11 @@
 """Node latency: setpoint -> feedforward_effort across processes, against a bare relay."""
 
-import json
 import os
 import time
 
 import numpy as np
 
+from bench.peers import finish, read_result
 from twolink_dynamics.config_paths import config_dir
 from twolink_dynamics.ros.processes import isolated_env, ProcessGroup
 
@@ -52,19 +52,9 @@ def run_one(target, executor, duration, rate, domain_id, work_dir):
         time.sleep(1.0)                         # let discovery of every endpoint settle
         with open(go_file, 'w') as stream:
             stream.write('go\n')
-        try:
-            sender.wait(duration + 60.0)
-        except Exception:                        # noqa: B902 - stopped below
-            pass
-        deadline = time.monotonic() + 5.0
-        while receiver.poll() is None and time.monotonic() < deadline:
-            time.sleep(0.05)
+        finish(sender, duration + 60.0, then=receiver)
         group.stop_all()
-    try:
-        with open(sender_out) as stream:
-            result.update(json.load(stream))
-    except (OSError, ValueError):
-        result['sent'] = 0
+    read_result(sender_out, result)
     try:
         data = np.load(receiver_out)
         stamps, received = data['stamps'], data['received']

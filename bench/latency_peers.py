@@ -10,7 +10,6 @@ of its callback; latency = receive time - stamp (both processes on one machine).
 
 import json
 import math
-import os
 import signal
 import sys
 import time
@@ -22,6 +21,7 @@ from rclpy.node import Node
 from rclpy.signals import SignalHandlerOptions
 from sensor_msgs.msg import JointState
 
+from bench.peers import wait_to_start
 from twolink_dynamics.ros.qos import STREAM_QOS
 
 
@@ -38,12 +38,7 @@ def sender():
     publisher = node.create_publisher(JointState, 'joint_setpoints', STREAM_QOS)
     result = {'sent': 0, 'started': False}
     try:
-        deadline = time.monotonic() + p['timeout']
-        while time.monotonic() < deadline:
-            if publisher.get_subscription_count() >= 1 and os.path.exists(p['go_file']):
-                break
-            time.sleep(0.01)
-        else:
+        if not wait_to_start([publisher], 1, p['go_file'], p['timeout']):
             return 1
         result['started'] = True
         msg = JointState()

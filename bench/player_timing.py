@@ -7,6 +7,7 @@ import numpy as np
 from rclpy.serialization import serialize_message
 from sensor_msgs.msg import JointState
 
+from bench.peers import finish
 from twolink_dynamics.bag.writer import BagWriter
 from twolink_dynamics.ros.processes import isolated_env, ProcessGroup
 
@@ -82,13 +83,7 @@ def run(duration, work_dir, domain_base=220, log=print):
                     '-p', f'schedule_file:={schedule}', '-p', f'go_file:={go}',
                     '-p', 'timeout:=60.0', '-r', f'joint_setpoints:={TOPIC}'], name='sender')
                 open(go, 'w').close()
-            try:
-                source.wait(duration + 60.0)
-            except Exception:                    # noqa: B902 - stopped below
-                pass
-            deadline = time.monotonic() + 5.0
-            while receiver.poll() is None and time.monotonic() < deadline:
-                time.sleep(0.05)
+            finish(source, duration + 60.0, then=receiver)
             group.stop_all()
         results[kind] = _errors(offsets, out)
         log(f'    {results[kind]}')

@@ -1,7 +1,6 @@
 """Publisher of the recorder and player benchmarks (``-p role:=publisher``)."""
 
 import json
-import os
 import time
 
 import rclpy
@@ -9,6 +8,7 @@ from rclpy.node import Node
 from rclpy.signals import SignalHandlerOptions
 from sensor_msgs.msg import JointState
 
+from bench.peers import wait_to_start
 from twolink_dynamics.ros.qos import STREAM_QOS
 
 
@@ -22,13 +22,7 @@ def main():
     publishers = [node.create_publisher(JointState, t, STREAM_QOS) for t in p['topics']]
     result = {'sent': 0, 'started': False}
     try:
-        deadline = time.monotonic() + p['timeout']
-        while time.monotonic() < deadline:
-            if all(pub.get_subscription_count() >= p['subscribers'] for pub in publishers) \
-                    and (not p['go_file'] or os.path.exists(p['go_file'])):
-                break
-            time.sleep(0.01)
-        else:
+        if not wait_to_start(publishers, p['subscribers'], p['go_file'], p['timeout']):
             return 1
         result['started'] = True
         msg = JointState()

@@ -1,9 +1,9 @@
 """Recorder: the highest total message rate bag_recorder keeps with zero loss."""
 
-import json
 import os
 import time
 
+from bench.peers import finish, read_result
 from twolink_dynamics.bag.reader import BagReader
 from twolink_dynamics.ros.processes import isolated_env, ProcessGroup
 
@@ -27,18 +27,11 @@ def run_one(rate, duration, domain_id, work_dir, tag):
             '-p', 'role:=publisher', '-p', f'topics:={topics}', '-p', f'rate:={float(rate)}',
             '-p', f'count:={count}', '-p', f'out_file:={out}', '-p', 'timeout:=60.0'],
             name='publisher')
-        try:
-            publisher.wait(duration * 3 + 90.0)
-        except Exception:                        # noqa: B902 - stopped below
-            pass
+        finish(publisher, duration * 3 + 90.0)
         time.sleep(0.5)
         result['recorder_exit'] = recorder.stop(timeout=30.0)
         group.stop_all()
-    try:
-        with open(out) as stream:
-            result.update(json.load(stream))
-    except (OSError, ValueError):
-        result['sent'] = 0
+    read_result(out, result)
     recorded = 0
     try:
         with BagReader(bag) as reader:

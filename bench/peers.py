@@ -1,0 +1,38 @@
+"""Steps every benchmark peer and driver repeats: start gates, ending, reading results."""
+
+import json
+import os
+import time
+
+
+def wait_to_start(publishers, subscribers, go_file, timeout):
+    """Wait until every publisher has ``subscribers`` matched and ``go_file`` (if any) exists."""
+    deadline = time.monotonic() + timeout
+    while time.monotonic() < deadline:
+        if all(p.get_subscription_count() >= subscribers for p in publishers) \
+                and (not go_file or os.path.exists(go_file)):
+            return True
+        time.sleep(0.01)
+    return False
+
+
+def finish(process, timeout, then=None, then_timeout=5.0):
+    """Wait up to ``timeout`` s for ``process``, then up to ``then_timeout`` s for ``then``."""
+    try:
+        process.wait(timeout)
+    except Exception:                            # noqa: B902 - the group stops it after
+        pass
+    if then is not None:
+        deadline = time.monotonic() + then_timeout
+        while then.poll() is None and time.monotonic() < deadline:
+            time.sleep(0.05)
+
+
+def read_result(path, result):
+    """Merge the JSON a peer wrote into ``result``; ``sent`` is 0 if it wrote none."""
+    try:
+        with open(path) as stream:
+            result.update(json.load(stream))
+    except (OSError, ValueError):
+        result['sent'] = 0
+    return result
