@@ -79,10 +79,13 @@ def test_hold_goal_keeps_publishing_the_goal(ros_graph):
     process, collector, clock = start_trajectory(
         ros_graph, '-p', 'start_positions:=[0.0, 0.0]', '-p', 'goal_positions:=[0.2, 0.1]',
         '-p', 'duration:=0.1', '-p', 'rate:=100.0', '-p', 'hold_goal:=true')
-    for _ in range(40):
+    # The node starts only once it has matched our subscriptions itself, which can take a
+    # few seconds of real time after we see it: keep time moving until the samples come.
+    def advance_and_count():
         clock.advance(10_000_000)
         ros_graph.spin_for(0.02)
-    assert ros_graph.spin_until(lambda: collector.count('joint_setpoints') >= 25, 10.0)
+        return collector.count('joint_setpoints') >= 25
+    assert ros_graph.spin_until(advance_and_count, 60.0), process.output()
     assert process.poll() is None  # still holding
     msgs = collector.messages['joint_setpoints']
     stamps = np.array([stamp_ns(m) for m in msgs])
