@@ -5,6 +5,7 @@ Each test starts a real dynamics_node process and talks to it over its topics.
 """
 
 import math
+import signal
 
 from builtin_interfaces.msg import Time
 from diagnostic_msgs.msg import DiagnosticArray
@@ -112,6 +113,23 @@ def test_bad_joint_state_is_rejected_and_counted(reason, ros_graph):
                                expected_total(Q, (0.2, 0.1), (10.0, -10.0)), atol=1e-9)
     assert f'[{reason}]' in harness.process.output()
     assert harness.process.poll() is None
+
+
+@pytest.mark.ros
+@pytest.mark.parametrize('executor', ['single_threaded', 'events'])
+@pytest.mark.parametrize('sig', [signal.SIGINT, signal.SIGTERM], ids=['SIGINT', 'SIGTERM'])
+def test_each_executor_computes_and_ends_cleanly_on_a_signal(executor, sig, ros_graph):
+    """Both executors deliver from another process, compute, and exit 0 on SIGINT/SIGTERM."""
+    harness = Harness(ros_graph, '-p', f'executor:={executor}')
+    harness.send(joint_state(1.0), joint_state(1.01, velocity=(0.2, 0.1)))
+    harness.wait_effort(2)
+    np.testing.assert_allclose(harness.effort()[0], expected_total(Q, (0.1, 0.2), (0, 0)),
+                               atol=1e-12)
+    np.testing.assert_allclose(harness.effort()[1],
+                               expected_total(Q, (0.2, 0.1), (10.0, -10.0)), atol=1e-9)
+    harness.process.send_signal(sig)
+    assert harness.process.wait(10) == 0, harness.process.output()
+    assert 'Traceback' not in harness.process.output()
 
 
 @pytest.mark.ros

@@ -90,3 +90,11 @@ def test_paper_case_through_the_graph(case, input_topic, domain_id, tmp_path):
 def test_one_kilohertz(domain_id, tmp_path):
     run = run_case('fig36', robot_file(), 1000.0, 'joint_states', domain_id, str(tmp_path))
     check_run(run, 1000.0, 'joint_states')
+
+
+@pytest.mark.ros
+def test_recorded_case_with_the_events_executor(domain_id, tmp_path):
+    """Trajectory, dynamics and recorder all spun by the EventsExecutor: nothing is lost."""
+    run = run_case('fig22', robot_file(), 100.0, 'joint_states', domain_id,
+                   str(tmp_path / 'logs'), bag=str(tmp_path / 'fig22'), executor='events')
+    check_run(run, 100.0, 'joint_states')

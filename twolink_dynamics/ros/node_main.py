@@ -6,6 +6,7 @@ import time
 
 import rclpy
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
 from rclpy.signals import SignalHandlerOptions
 
 from .params import ParameterError
@@ -51,16 +52,19 @@ def run_node(node_class, args=None):
             return 2
         done = getattr(node, 'done', None)
         try:
-            if done is not None:
-                # Not spin_until_future_complete: in rclpy 7.1.6 it adds a done-callback to
-                # the future on every wake-up, so a long-running node grows without bound
-                # (ros2/rclpy#1371).
-                while not done.done() and rclpy.ok():
-                    executor.spin_once(timeout_sec=0.1)
-            else:
-                executor.spin()
+            # Always a spin_once loop, never executor.spin() or spin_until_future_complete:
+            # - the EventsExecutor of rclpy 7.1.6 (PyPI) busy-loops in spin() without
+            #   running a single callback and without seeing SIGINT; its spin_once works;
+            # - spin_until_future_complete adds a done-callback to the future on every
+            #   wake-up, so a long-running node grows without bound (ros2/rclpy#1371).
+            while (done is None or not done.done()) and rclpy.ok():
+                executor.spin_once(timeout_sec=0.1)
         except (KeyboardInterrupt, ExternalShutdownException):
             pass
+        except _rclpy.RCLError:
+            # SIGINT/SIGTERM shut the context down between the ok() check and the wait.
+            if rclpy.ok():
+                raise
         close = getattr(node, 'close', None)
         if close is not None:
             close()

@@ -25,6 +25,7 @@ from ..model.robot_params import load_robot_params, RobotParamsError
 from ..model.torque_split import PART_LABELS, PARTS
 from ..nodes.dynamics_node import PART_TOPICS
 from ..ros.collector import Collector
+from ..ros.node_main import EXECUTORS
 from ..ros.processes import isolated_env, ProcessGroup, wait_until
 
 DYNAMICS = 'twolink_dynamics.nodes.dynamics_node'
@@ -61,12 +62,13 @@ def _recorder_subscribed(node, topics):
 
 def run_case(case, robot_path, rate=100.0, input_topic='joint_states', domain_id=None,
              log_dir=None, timeout=60.0, bag=None, storage='mcap', overwrite=False,
-             progress=None):
+             progress=None, executor='single_threaded'):
     """
     Run one case end to end; return a CaseRun with every message received.
 
     With ``bag`` (a directory), a bag_recorder process records the run there, and the run
     fails unless the bag holds every message the in-process collector received.
+    ``executor`` is what the node processes spin with (``single_threaded`` or ``events``).
     """
     domain_id = default_domain_id() if domain_id is None else domain_id
     env = isolated_env(domain_id)
@@ -75,6 +77,7 @@ def run_case(case, robot_path, rate=100.0, input_topic='joint_states', domain_id
     duration = PAPER_CASES[case].duration
     expected = sample_count(duration, rate) + 1
     feedforward_topics = list(PART_TOPICS.values())
+    spin_with = ['-p', f'executor:={executor}']
     context = rclpy.Context()
     rclpy.init(context=context, domain_id=domain_id)
     executor = SingleThreadedExecutor(context=context)
@@ -93,9 +96,9 @@ def run_case(case, robot_path, rate=100.0, input_topic='joint_states', domain_id
                     '--params-file', robot_path, '--params-file', case_params,
                     '-p', f'rate:={float(rate)}', '-p', f'input:={input_topic}',
                     '-p', f'output:={bag}', '-p', f'storage:={storage}',
-                    '-p', f'overwrite:={str(bool(overwrite)).lower()}'])
+                    '-p', f'overwrite:={str(bool(overwrite)).lower()}', *spin_with])
             dynamics = group.start(DYNAMICS, [
-                '--params-file', robot_path, '-p', f'input:={input_topic}'])
+                '--params-file', robot_path, '-p', f'input:={input_topic}', *spin_with])
             recorder_ready = (lambda: True) if recorder is None else (
                 lambda: _recorder_subscribed(collector, feedforward_topics + ['/diagnostics']))
             if not spin_until(lambda: collector.publishers_matched(feedforward_topics)
@@ -109,7 +112,8 @@ def run_case(case, robot_path, rate=100.0, input_topic='joint_states', domain_id
             trajectory = group.start(TRAJECTORY, [
                 '--params-file', case_params, '-p', f'rate:={float(rate)}',
                 '-p', f'wait_for_subscribers:={listeners + dynamics_on_states}',
-                '-p', f'wait_for_trajectory_subscribers:={listeners + (not dynamics_on_states)}'])
+                '-p', f'wait_for_trajectory_subscribers:={listeners + (not dynamics_on_states)}',
+                *spin_with])
 
             def finished():
                 if progress is not None:
@@ -196,6 +200,8 @@ def parse_args(argv):
                         help='ROS_DOMAIN_ID of the run graph (default: $ROS_DOMAIN_ID, else '
                         'one derived from the process id)')
     parser.add_argument('--log-dir', default=None, help='where node logs go (default: temp)')
+    parser.add_argument('--executor', choices=EXECUTORS, default='single_threaded',
+                        help='executor the node processes spin with')
     args = parser.parse_args(argv)
     unknown = [c for c in args.cases if c not in PAPER_CASES]
     if unknown:
@@ -241,7 +247,8 @@ def main(argv=None):
         try:
             run = run_case(case, robot_path, args.rate, args.input, args.domain_id,
                            args.log_dir, bag=bag, storage=args.storage,
-                           overwrite=args.overwrite, progress=progress_bar(label))
+                           overwrite=args.overwrite, progress=progress_bar(label),
+                           executor=args.executor)
         except (RunError, BagError) as exc:
             print(f'\nrun_case: {exc}', file=sys.stderr)
             return 1
