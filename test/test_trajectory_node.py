@@ -79,9 +79,10 @@ def test_hold_goal_keeps_publishing_the_goal(ros_graph):
     process, collector, clock = start_trajectory(
         ros_graph, '-p', 'start_positions:=[0.0, 0.0]', '-p', 'goal_positions:=[0.2, 0.1]',
         '-p', 'duration:=0.1', '-p', 'rate:=100.0', '-p', 'hold_goal:=true')
-    # The node starts only once it has matched our subscriptions itself, which can take a
-    # few seconds of real time after we see it: keep time moving until the samples come.
+
     def advance_and_count():
+        # The node starts only once it has matched our subscriptions itself, which can take
+        # seconds of real time after we see it: keep time moving until the samples come.
         clock.advance(10_000_000)
         ros_graph.spin_for(0.02)
         return collector.count('joint_setpoints') >= 25
