@@ -47,7 +47,7 @@ def run_one(rate, duration, domain_id, work_dir, tag):
 
 
 def run(duration, probe_duration, work_dir, domain_base=210, log=print,
-        rates=(1000, 2000, 4000, 6000, 8000, 12000, 16000)):
+        rates=(1000, 2000, 4000, 6000, 8000, 12000, 16000, 24000, 32000, 48000, 64000)):
     """Probe increasing rates briefly, then hold the best zero-loss rate for ``duration``."""
     probes = []
     best = None

@@ -136,10 +136,26 @@ def _recorder(results, out):
         out.append(f'Highest total rate recorded for {best["duration_s"]:.0f} s with zero '
                    f'loss: **{best["rate"]} msg/s** (achieved {best["achieved_rate"]:.0f}). '
                    f'That is {best["rate"] / 7000.0:.2f} times the load of a 1 kHz run '
-                   '(7 stream topics at 1 kHz = 7000 msg/s). The first probe that lost '
-                   'messages shows where the limit lies. No numeric goal was set.\n')
+                   f'(7 stream topics at 1 kHz = 7000 msg/s). {_probe_limit(rec["probes"])} '
+                   'No numeric goal was set.\n')
     else:
         out.append('No rate was held with zero loss.\n')
+
+
+def _probe_limit(probes):
+    """Say what ended the probing: a loss, a publisher too slow, or the last rate probed."""
+    last = probes[-1] if probes else None
+    if last is None:
+        return 'No probe ran.'
+    if last['lost'] != 0:
+        return (f'The first probe that lost messages, {last["rate"]} msg/s, shows where the '
+                'limit lies.')
+    if last['achieved_rate'] < 0.9 * last['rate']:
+        return (f'At {last["rate"]} msg/s the publisher process itself reached only '
+                f'{last["achieved_rate"]:.0f} msg/s without the recorder losing anything, so '
+                "the recorder's limit lies above what one Python publisher can send.")
+    return (f'No probe lost messages up to the highest rate probed ({last["rate"]} msg/s), '
+            'so the limit lies above it.')
 
 
 def _player(results, out):
