@@ -15,7 +15,8 @@ process's RSS grows by more than ``--bound-mb`` (20 MB) above its value at the e
 warm-up (the first minute, or a third of the run if that is shorter).  Exit status 0 if all
 hold, 1 otherwise.
 
-    python bench/soak.py [--minutes 10] [--rate 1000] [--domain-id 231] [--markdown FILE]
+    python bench/soak.py [--minutes 10] [--rate 1000] [--domain-id 231]
+                         [--executor single_threaded|events] [--markdown FILE]
 """
 
 import argparse
@@ -37,6 +38,7 @@ from sensor_msgs.msg import JointState  # noqa: E402
 from twolink_dynamics.bag.reader import BagReader  # noqa: E402
 from twolink_dynamics.config_paths import case_file, robot_file  # noqa: E402
 from twolink_dynamics.model.bang_bang_profile import sample_count  # noqa: E402
+from twolink_dynamics.ros.node_main import EXECUTORS  # noqa: E402
 from twolink_dynamics.ros.processes import (  # noqa: E402
     isolated_env, ProcessGroup, wait_until)
 from twolink_dynamics.ros.qos import DIAGNOSTICS_QOS, STREAM_QOS  # noqa: E402
@@ -102,6 +104,8 @@ def parse_args(argv):
     parser.add_argument('--bound-mb', type=float, default=20.0,
                         help='allowed RSS growth per process after the warm-up [MB]')
     parser.add_argument('--warmup', type=float, default=60.0, help='warm-up [s]')
+    parser.add_argument('--executor', choices=EXECUTORS, default='single_threaded',
+                        help='executor the three node processes spin with')
     parser.add_argument('--keep', action='store_true', help='keep the bag and the logs')
     parser.add_argument('--markdown', default=None, help='append a result section here')
     return parser.parse_args(argv)
@@ -124,13 +128,14 @@ def main(argv=None):
     samples = []  # (elapsed s, {name: rss kB})
     codes = {}
     bag_counts = {}
+    spin_with = ['-p', f'executor:={args.executor}']
     try:
         with ProcessGroup(isolated_env(args.domain_id), os.path.join(work, 'logs')) as group:
             recorder = group.start('twolink_dynamics.nodes.bag_recorder', [
                 '-p', f'output:={bag}', '-p', f'topics:={RECORDED}'.replace("'", ''),
-                '-p', f'rate:={args.rate}'])
+                '-p', f'rate:={args.rate}', *spin_with])
             dynamics = group.start('twolink_dynamics.nodes.dynamics_node',
-                                   ['--params-file', robot_file()])
+                                   ['--params-file', robot_file(), *spin_with])
             ok = wait_until(lambda: counter.subs['feedforward_effort'].get_publisher_count()
                             >= 1 and recorder_subscribed(counter, ['feedforward_effort']),
                             60.0, executor.spin_once)
@@ -138,7 +143,7 @@ def main(argv=None):
                 raise RuntimeError('dynamics_node / bag_recorder did not come up')
             trajectory = group.start('twolink_dynamics.nodes.trajectory_node', [
                 '--params-file', case_file('fig22'), '-p', f'duration:={duration}',
-                '-p', f'rate:={args.rate}', '-p', 'wait_for_subscribers:=3'])
+                '-p', f'rate:={args.rate}', '-p', 'wait_for_subscribers:=3', *spin_with])
             processes = {'trajectory_node': trajectory, 'dynamics_node': dynamics,
                          'bag_recorder': recorder}
             t0 = time.monotonic()
@@ -208,7 +213,8 @@ def main(argv=None):
     lines = [
         f'## Soak {started_at:%Y-%m-%d %H:%M %Z}: {verdict}', '',
         f'- duration {args.minutes:g} min at {args.rate:g} Hz, ROS_DOMAIN_ID '
-        f'{args.domain_id}; expected {expected} samples per topic',
+        f'{args.domain_id}; nodes spun by the {args.executor} executor; expected {expected} '
+        'samples per topic',
         '- collector: ' + ', '.join(f'{t} {counter.count[t]}' for t in COUNTED)
         + f'; out of order: {sum(counter.out_of_order.values())}',
         f'- dynamics_node accepted (its /diagnostics): {counter.dynamics_accepted}',
