@@ -135,7 +135,8 @@ def main(argv=None):
                 '-p', f'output:={bag}', '-p', f'topics:={RECORDED}'.replace("'", ''),
                 '-p', f'rate:={args.rate}', *spin_with])
             dynamics = group.start('twolink_dynamics.nodes.dynamics_node',
-                                   ['--params-file', robot_file(), *spin_with])
+                                   ['--params-file', robot_file(), *spin_with,
+                                    '-p', 'wait_for_subscribers:=2'])
             ok = wait_until(lambda: counter.subs['feedforward_effort'].get_publisher_count()
                             >= 1 and recorder_subscribed(counter, ['feedforward_effort']),
                             60.0, executor.spin_once)

@@ -161,7 +161,8 @@ def bag_efforts(bag, topic):
 @pytest.mark.ros
 def test_replaying_a_reference_bag_reproduces_its_feedforward(ros_graph):
     bag = reference_bag('fig22')
-    dynamics = ros_graph.start('dynamics_node', '--params-file', robot_file())
+    dynamics = ros_graph.start('dynamics_node', '--params-file', robot_file(),
+                               '-p', 'wait_for_subscribers:=1')
     collector = ros_graph.add(Collector, {'feedforward_effort': JointState})
     assert ros_graph.spin_until(lambda: collector.publishers_matched(['feedforward_effort']),
                                 30.0), dynamics.output()

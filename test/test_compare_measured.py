@@ -73,7 +73,8 @@ def test_dynamics_node_on_the_replayed_bag_agrees_with_the_offline_result(ros_gr
     offline = model_residuals(ROBOT, data, *accelerations(data, 'backward')).split.total
 
     dynamics = ros_graph.start('dynamics_node', '--params-file', robot_file(),
-                               '-r', 'joint_setpoints:=/joint_states')
+                               '-r', 'joint_setpoints:=/joint_states',
+                               '-p', 'wait_for_subscribers:=1')
     collector = ros_graph.add(Collector, {'feedforward_effort': JointState})
     assert ros_graph.spin_until(lambda: collector.publishers_matched(['feedforward_effort']),
                                 30.0), dynamics.output()

@@ -18,6 +18,7 @@ from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
 
 from twolink_dynamics.model.robot_params import RobotParams
 from twolink_dynamics.model.torque_split import torque_split_one
+from twolink_dynamics.nodes.dynamics_node import PART_TOPICS
 from twolink_dynamics.ros.collector import Collector
 from twolink_dynamics.ros.qos import STREAM_QOS
 
@@ -44,15 +45,18 @@ class Harness:
 
     def __init__(self, graph, *ros_args, topics=None):
         self.graph = graph
+        # The node subscribes to its input only once its own writers have matched the
+        # collector's readers, so no output is lost to a reader it does not know yet.
         self.process = graph.start('dynamics_node', '-p', 'diagnostics_period:=0.2',
-                                   '-p', 'error_log_period:=0.0', *ros_args)
+                                   '-p', 'error_log_period:=0.0', '-p', 'wait_for_subscribers:=1',
+                                   '-p', 'wait_for_part_subscribers:=1', *ros_args)
         self.source = graph.add(Node, 'setpoint_source')
         self.state_pub = self.source.create_publisher(JointState, 'joint_setpoints', STREAM_QOS)
         self.traj_pub = self.source.create_publisher(
             JointTrajectory, 'joint_setpoint_trajectory', STREAM_QOS)
         topics = topics or {}
-        topics.update({'feedforward_effort': JointState,
-                       'feedforward_effort/acc': JointState, '/diagnostics': DiagnosticArray})
+        topics.update({topic: JointState for topic in PART_TOPICS.values()})
+        topics['/diagnostics'] = DiagnosticArray
         self.collector = graph.add(Collector, topics)
         trajectory_input = 'input:=joint_trajectory' in ros_args
         publisher = self.traj_pub if trajectory_input else self.state_pub
@@ -130,6 +134,31 @@ def test_each_executor_computes_and_ends_cleanly_on_a_signal(executor, sig, ros_
     harness.process.send_signal(sig)
     assert harness.process.wait(10) == 0, harness.process.output()
     assert 'Traceback' not in harness.process.output()
+
+
+@pytest.mark.ros
+def test_input_waits_until_every_output_is_matched(ros_graph):
+    """With wait_for_(part_)subscribers the input opens only once all outputs have readers."""
+    process = ros_graph.start('dynamics_node', '-p', 'diagnostics_period:=0.2',
+                              '-p', 'wait_for_subscribers:=1',
+                              '-p', 'wait_for_part_subscribers:=1')
+    source = ros_graph.add(Node, 'setpoint_source')
+    publisher = source.create_publisher(JointState, 'joint_setpoints', STREAM_QOS)
+    total_only = ros_graph.add(Collector, {'feedforward_effort': JointState,
+                                           '/diagnostics': DiagnosticArray})
+    # Reports keep coming while it waits, and the input stays closed: no part has a reader.
+    assert ros_graph.spin_until(lambda: len(total_only.messages['/diagnostics']) >= 5, 30.0)
+    assert 'waiting for subscribers' in total_only.messages['/diagnostics'][-1].status[0].message
+    assert publisher.get_subscription_count() == 0
+    parts = ros_graph.add(Collector, {t: JointState for t in PART_TOPICS.values()
+                                      if t != 'feedforward_effort'})
+    assert ros_graph.spin_until(lambda: publisher.get_subscription_count() >= 1, 30.0), \
+        process.output()
+    publisher.publish(joint_state(1.0))
+    assert ros_graph.spin_until(lambda: all(parts.count(t) == 1 for t in parts.messages)
+                                and total_only.count('feedforward_effort') == 1, 20.0)
+    np.testing.assert_allclose(total_only.messages['feedforward_effort'][0].effort,
+                               expected_total(Q, (0.1, 0.2), (0, 0)), atol=1e-12)
 
 
 @pytest.mark.ros

@@ -21,13 +21,16 @@ from twolink_dynamics.model.bang_bang_profile import bang_bang_profile
 from twolink_dynamics.model.paper_cases import PAPER_CASES
 from twolink_dynamics.model.robot_params import load_robot_params
 from twolink_dynamics.model.torque_split import torque_split_one
+from twolink_dynamics.nodes.dynamics_node import PART_TOPICS
 from twolink_dynamics.ros.collector import Collector
 
 ROBOT = load_robot_params(robot_file())
 FIG22 = PAPER_CASES['fig22']
 RATE = 100.0
 PERIOD_NS = 10_000_000
-FF_TOPICS = ['feedforward_effort', 'feedforward_effort/acc']
+FF_TOPICS = list(PART_TOPICS.values())
+# Each dynamics node opens its input only once its writers know the collector's readers.
+WAIT_FOR_COLLECTOR = ('-p', 'wait_for_subscribers:=1', '-p', 'wait_for_part_subscribers:=1')
 
 
 def stamp_ns(msg):
@@ -77,7 +80,7 @@ def check_stream(ff, acc, setpoints, start_ns, duration):
 @pytest.mark.ros
 def test_dynamics_node_killed_and_restarted_resumes(ros_graph):
     duration = 20.0
-    first = ros_graph.start('dynamics_node', '--params-file', robot_file())
+    first = ros_graph.start('dynamics_node', '--params-file', robot_file(), *WAIT_FOR_COLLECTOR)
     collector = ros_graph.add(Collector, {'joint_setpoints': JointState,
                                           **{t: JointState for t in FF_TOPICS}})
     assert ros_graph.spin_until(lambda: collector.publishers_matched(FF_TOPICS), 30.0), \
@@ -89,7 +92,7 @@ def test_dynamics_node_killed_and_restarted_resumes(ros_graph):
     first.send_signal(signal.SIGKILL)
     assert first.wait(10) == -signal.SIGKILL
     sent_at_kill = collector.count('joint_setpoints')
-    second = ros_graph.start('dynamics_node', '--params-file', robot_file())
+    second = ros_graph.start('dynamics_node', '--params-file', robot_file(), *WAIT_FOR_COLLECTOR)
     before = collector.count('feedforward_effort')
     # The new node is matched once its first output arrives.
     assert ros_graph.spin_until(lambda: collector.count('feedforward_effort') > before + 5,
@@ -140,7 +143,8 @@ def test_trajectory_node_killed_mid_motion_leaves_a_clean_bag(ros_graph, tmp_pat
     recorder = ros_graph.start('bag_recorder', '-p', f'output:={bag}',
                                '--params-file', robot_file(), '--params-file', case_file('fig22'))
     dynamics = ros_graph.start('dynamics_node', '--params-file', robot_file(),
-                               '-p', 'diagnostics_period:=0.2')
+                               '-p', 'diagnostics_period:=0.2', '-p', 'wait_for_subscribers:=2',
+                               '-p', 'wait_for_part_subscribers:=1')
     collector = ros_graph.add(Collector, {'joint_setpoints': JointState,
                                           'feedforward_effort': JointState,
                                           '/diagnostics': DiagnosticArray})

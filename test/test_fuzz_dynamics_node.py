@@ -314,7 +314,7 @@ def random_messages(rng, count, start_ns=2_000 * NS):
 @pytest.mark.ros
 def test_fuzz_over_the_wire(ros_graph):
     process = ros_graph.start('dynamics_node', '-p', 'diagnostics_period:=0.2',
-                              '-p', f'max_gap:={MAX_GAP_NS / NS}')
+                              '-p', f'max_gap:={MAX_GAP_NS / NS}', '-p', 'wait_for_subscribers:=1')
     source = ros_graph.add(Node, 'fuzz_source')
     publisher = source.create_publisher(JointState, 'joint_setpoints', STREAM_QOS)
     collector = ros_graph.add(Collector, {'feedforward_effort': JointState,

@@ -3,6 +3,7 @@
 import time
 
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray
@@ -57,6 +58,13 @@ class DynamicsNode(Node):
                              'at most one error line per reason and period [s]', 0.0, 3600.0)
         self.executor_kind = declare(self, 'executor', 'single_threaded',
                                      f'executor to spin with: one of {EXECUTORS}')
+        self.wait_for_subscribers = declare(
+            self, 'wait_for_subscribers', 0, 'subscribe to the setpoint input only once '
+            'feedforward_effort (and the command/trajectory outputs, if set) has this many '
+            'matched subscriptions', 0, 1000)
+        self.wait_for_part_subscribers = declare(
+            self, 'wait_for_part_subscribers', 0, 'and once each of the four part topics has '
+            'this many', 0, 1000)
 
         self.stream = SetpointStream(self.joint_names, max_gap)
         self.errors = ThrottledLog(self.get_logger(), log_period)
@@ -77,13 +85,45 @@ class DynamicsNode(Node):
             if self.trajectory_topic else None)
         self.diagnostics_publisher = self.create_publisher(
             DiagnosticArray, '/diagnostics', DIAGNOSTICS_QOS)
+        self.input_topic = ('joint_setpoints' if self.input == 'joint_states'
+                            else 'joint_setpoint_trajectory')
+        self.subscription = None
+        self.diagnostics_timer = self.create_timer(period, self.publish_diagnostics)
+        if self.wait_for_subscribers or self.wait_for_part_subscribers:
+            # A steady clock, so the gate also opens before /clock runs under use_sim_time.
+            self._gate_timer = self.create_timer(
+                0.02, self.subscribe_when_outputs_matched,
+                clock=Clock(clock_type=ClockType.STEADY_TIME))
+            self.get_logger().info(
+                f'waiting for {self.wait_for_subscribers} subscriber(s) of the feedforward '
+                f'and {self.wait_for_part_subscribers} of each part before subscribing to '
+                f'{self.input_topic}')
+        else:
+            self.subscribe_input()
+
+    def outputs_matched(self) -> bool:
+        """Tell whether every output has the subscriptions the wait parameters ask for."""
+        feedforward = [p for p in (self.publishers_by_part['total'], self.command_publisher,
+                                   self.trajectory_publisher) if p is not None]
+        parts = [p for part, p in self.publishers_by_part.items() if part != 'total']
+        return (all(p.get_subscription_count() >= self.wait_for_subscribers
+                    for p in feedforward)
+                and all(p.get_subscription_count() >= self.wait_for_part_subscribers
+                        for p in parts))
+
+    def subscribe_when_outputs_matched(self):
+        """Open the input once nothing computed can be lost to a not-yet-matched reader."""
+        if self.outputs_matched():
+            self._gate_timer.cancel()
+            self.subscribe_input()
+
+    def subscribe_input(self):
         if self.input == 'joint_states':
             self.subscription = self.create_subscription(
-                JointState, 'joint_setpoints', self.on_joint_state, STREAM_QOS)
+                JointState, self.input_topic, self.on_joint_state, STREAM_QOS)
         else:
             self.subscription = self.create_subscription(
-                JointTrajectory, 'joint_setpoint_trajectory', self.on_trajectory, STREAM_QOS)
-        self.diagnostics_timer = self.create_timer(period, self.publish_diagnostics)
+                JointTrajectory, self.input_topic, self.on_trajectory, STREAM_QOS)
         self.get_logger().info(
             f'computing feedforward for joints {self.joint_names} from '
             f'{self.subscription.topic_name} with {self.robot}')
@@ -163,7 +203,8 @@ class DynamicsNode(Node):
         status.hardware_id = self.get_fully_qualified_name()
         status.level = DiagnosticStatus.OK if rejected == 0 else DiagnosticStatus.WARN
         status.message = (f'{self.accepted} accepted, {rejected} rejected, '
-                          f'{rate:.1f} msg/s on {self.subscription.topic_name}')
+                          f'{rate:.1f} msg/s on {self.input_topic}'
+                          + ('' if self.subscription else ' (waiting for subscribers)'))
         values = {'accepted': self.accepted, 'rejected': rejected,
                   'streams_started': self.streams_started, 'input_rate_hz': f'{rate:.3f}'}
         values.update({f'rejected.{reason}': n for reason, n in self.rejected.items()})

@@ -214,7 +214,10 @@ def start_sim_graph(group, robot_path, case, params, bag=None, use_feedforward=T
     processes['effort_controller'] = group.start(CONTROLLER, [
         *sim_time, '-p', f'kp:=[{kp[0]!r}, {kp[1]!r}]', '-p', f'kd:=[{kd[0]!r}, {kd[1]!r}]',
         '-p', f'use_feedforward:={str(bool(use_feedforward)).lower()}'])
-    processes['dynamics_node'] = group.start(DYNAMICS, ['--params-file', robot_path, *sim_time])
+    # dynamics_node opens its input once the controller (and the recorder) can hear it.
+    listeners = 1 + (bag is not None)
+    processes['dynamics_node'] = group.start(DYNAMICS, [
+        '--params-file', robot_path, *sim_time, '-p', f'wait_for_subscribers:={listeners}'])
     if bag is not None:
         topics = ', '.join(BAG_TOPICS)
         processes['bag_recorder'] = group.start(RECORDER, [

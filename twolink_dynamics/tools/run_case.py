@@ -97,8 +97,13 @@ def run_case(case, robot_path, rate=100.0, input_topic='joint_states', domain_id
                     '-p', f'rate:={float(rate)}', '-p', f'input:={input_topic}',
                     '-p', f'output:={bag}', '-p', f'storage:={storage}',
                     '-p', f'overwrite:={str(bool(overwrite)).lower()}', *spin_with])
+            listeners = 1 + (recorder is not None)  # the collector, the recorder
+            # dynamics_node opens its input once its writers have matched both listeners:
+            # nothing it computes is then lost to a reader it does not know yet.
             dynamics = group.start(DYNAMICS, [
-                '--params-file', robot_path, '-p', f'input:={input_topic}', *spin_with])
+                '--params-file', robot_path, '-p', f'input:={input_topic}', *spin_with,
+                '-p', f'wait_for_subscribers:={listeners}',
+                '-p', f'wait_for_part_subscribers:={listeners}'])
             recorder_ready = (lambda: True) if recorder is None else (
                 lambda: _recorder_subscribed(collector, feedforward_topics + ['/diagnostics']))
             if not spin_until(lambda: collector.publishers_matched(feedforward_topics)
@@ -107,7 +112,6 @@ def run_case(case, robot_path, rate=100.0, input_topic='joint_states', domain_id
                     if process is not None and process.poll() is not None:
                         raise RunError(f'{case}: {process.name} failed:\n{process.output()}')
                 raise RunError(f'{case}: dynamics_node/bag_recorder did not come up')
-            listeners = 1 + (recorder is not None)  # the collector, the recorder
             dynamics_on_states = input_topic == 'joint_states'
             trajectory = group.start(TRAJECTORY, [
                 '--params-file', case_params, '-p', f'rate:={float(rate)}',
