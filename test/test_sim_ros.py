@@ -46,7 +46,7 @@ def test_closed_loop_tracks_holds_when_feedforward_stops_and_records(ros_graph, 
     params = load_robot_params(robot_path)
     bag = str(tmp_path / 'sim_bag')
     topics = {'/joint_states': JointState, 'joint_setpoints': JointState,
-              FEEDFORWARD_USED_TOPIC: JointState}
+              'feedforward_effort': JointState, FEEDFORWARD_USED_TOPIC: JointState}
     # Keep every message even when this test process falls behind a loaded machine.
     keep_all = QoSProfile(history=HistoryPolicy.KEEP_ALL,
                           reliability=ReliabilityPolicy.RELIABLE)
@@ -96,10 +96,14 @@ def test_closed_loop_tracks_holds_when_feedforward_stops_and_records(ros_graph, 
     # Feedforward stops: the controller says so and holds the arm with zero feedforward.
     controller = processes['effort_controller']
     processes['dynamics_node'].stop()
-    stopped_at = sim_time()
+
+    def last_feedforward():
+        # The stamp of the last feedforward published, whatever this process's lag.
+        return stamp_ns(collector.messages['feedforward_effort'][-1]) * 1e-9
     assert ros_graph.spin_until(
         lambda: 'feedforward_effort stopped arriving' in controller.output()
-        and sim_time() > stopped_at + 0.5, 60.0), controller.output()
+        and sim_time() > last_feedforward() + 0.5, 60.0), controller.output()
+    stopped_at = last_feedforward()
     assert '[stale_feedforward]' in controller.output()
     after = [m for m in collector.messages[FEEDFORWARD_USED_TOPIC]
              if stamp_ns(m) * 1e-9 > stopped_at + 0.2]
