@@ -107,22 +107,23 @@ def test_dynamics_node_killed_and_restarted_resumes(ros_graph):
     stamps = [stamp_ns(m) for m in setpoints]
     assert len(runs(stamps)) == 1  # every sample, in order, one period apart
     assert collector.count('joint_setpoints') > sent_at_kill
-    # Everything published after the restart reaches the new node's outputs.
-    after = collector.messages['feedforward_effort'][before:]
-    tail = stamps[stamps.index(stamp_ns(after[0])):]
+    # Wait for the new node's output of the last setpoint on every topic. (Which message
+    # is the new node's first is read from the stamps, not from a count taken at the
+    # restart: this process may still have been receiving the first node's outputs then.)
     assert ros_graph.spin_until(
-        lambda: collector.count('feedforward_effort') - before == len(tail)
-        and collector.count('feedforward_effort/acc') == collector.count('feedforward_effort'),
-        10.0)
+        lambda: all(collector.count(t) and stamp_ns(collector.messages[t][-1]) == stamps[-1]
+                    for t in FF_TOPICS), 10.0)
     ros_graph.spin_for(0.3)
 
     pieces = {topic: runs([stamp_ns(m) for m in collector.messages[topic]])
               for topic in FF_TOPICS}
+    tail = pieces['feedforward_effort'][-1]
     for topic, piece in pieces.items():
         # one run from each dynamics node, with the outage between them
         assert len(piece) == 2, (topic, [(p[0], len(p)) for p in piece])
         assert piece[0][0] == stamps[0], topic          # the first node had every sample
-        assert piece[1] == tail, topic                  # the second misses none after start
+        # Everything published after the restart reaches the new node's outputs.
+        assert piece[1] == stamps[stamps.index(piece[1][0]):] == tail, topic
     lost = len(stamps) - len(pieces['feedforward_effort'][0]) - len(tail)
     assert lost > 0  # the samples published while no dynamics node ran
     n_first = len(pieces['feedforward_effort'][0])
