@@ -30,6 +30,8 @@ RATE = 100.0
 PERIOD_NS = 10_000_000
 FF_TOPICS = list(PART_TOPICS.values())
 # Each dynamics node opens its input only once its writers know the collector's readers.
+#: At most this many of the last samples may be in flight when a writer is killed.
+IN_FLIGHT = 50
 WAIT_FOR_COLLECTOR = ('-p', 'wait_for_subscribers:=1', '-p', 'wait_for_part_subscribers:=1')
 
 
@@ -169,12 +171,16 @@ def test_trajectory_node_killed_mid_motion_leaves_a_clean_bag(ros_graph, tmp_pat
         status = collector.messages['/diagnostics'][-1].status[0]
         values = {kv.key: kv.value for kv in status.values}
         return int(values['accepted'])
-    assert ros_graph.spin_until(lambda: collector.count('feedforward_effort') == sent
-                                and accepted() == sent, 30.0), \
+    # A sample the killed writer had sent to some readers but not yet to the others is lost
+    # to those: each reader may lack a few of the last samples, never one in the middle.
+    assert ros_graph.spin_until(lambda: collector.count('feedforward_effort') == accepted()
+                                >= sent - IN_FLIGHT, 30.0), \
         (sent, collector.count('feedforward_effort'), accepted())
     ros_graph.spin_for(1.0)  # both keep running without their source
     assert dynamics.poll() is None and recorder.poll() is None
     assert collector.count('joint_setpoints') == sent
+    computed = collector.count('feedforward_effort')
+    assert accepted() == computed  # nothing more came, nothing was held back
     assert recorder.stop() == 0, recorder.output()
     assert dynamics.poll() is None
 
@@ -186,10 +192,13 @@ def test_trajectory_node_killed_mid_motion_leaves_a_clean_bag(ros_graph, tmp_pat
             stamps.setdefault(message.topic.lstrip('/'), []).append(
                 stamp.sec * 1_000_000_000 + stamp.nanosec)
     received = [stamp_ns(m) for m in collector.messages['joint_setpoints']]
-    assert counts['joint_setpoints'] == sent, counts
-    for part in ('feedforward_effort', 'feedforward_effort/acc', 'feedforward_effort/cent',
-                 'feedforward_effort/cor', 'feedforward_effort/grv'):
-        assert counts[part] == sent, (part, counts)
-    assert sorted(stamps['joint_setpoints']) == received
-    assert sorted(stamps['feedforward_effort']) == received  # a feedforward for each
+    computed_stamps = [stamp_ns(m) for m in collector.messages['feedforward_effort']]
+    recorded = sorted(stamps['joint_setpoints'])
+    for got in (received, computed_stamps, recorded):
+        # each: every sample from the first on, one period apart, only the last few missing
+        assert got[0] == received[0] and runs(got) == [got], got
+        assert len(got) >= sent - IN_FLIGHT
+    for part in PART_TOPICS.values():
+        assert counts[part] == computed, (part, counts)  # the recorder missed none of them
+    assert sorted(stamps['feedforward_effort']) == computed_stamps
     assert 'Traceback' not in dynamics.output() + recorder.output()

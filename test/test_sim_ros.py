@@ -75,17 +75,20 @@ def test_closed_loop_tracks_holds_when_feedforward_stops_and_records(ros_graph, 
                                 90.0), 'the run did not advance'
     assert alive(), '\n'.join(p.output() for p in processes.values())
 
-    # Tracking: the arm at the setpoints' stamps (the state of the nearest 1 kHz step).
+    # Tracking: the arm at the setpoints' stamps (the state of the nearest 1 kHz step). This
+    # process may have received /joint_states less far than the setpoints: wait until it has.
+    setpoints = list(collector.messages['joint_setpoints'])
+    assert ros_graph.spin_until(lambda: sim_time() >= stamp_ns(setpoints[-1]) * 1e-9, 60.0)
     states = collector.messages['/joint_states']
     state_stamps = np.array([stamp_ns(m) for m in states])
     errors = []
-    for setpoint in collector.messages['joint_setpoints']:
+    for setpoint in setpoints:
         k = int(np.argmin(np.abs(state_stamps - stamp_ns(setpoint))))
         if abs(state_stamps[k] - stamp_ns(setpoint)) <= 1_000_000:
             errors.append(np.subtract(states[k].position, setpoint.position))
     errors = np.degrees(np.array(errors))
     # fig36 and the 0.3 s after it give about 130 setpoints, each within a step of a state.
-    assert len(errors) >= 100, (len(errors), len(collector.messages['joint_setpoints']))
+    assert len(errors) >= 100, (len(errors), len(setpoints))
     # The peak includes the sag of link 2 under PD alone while the arm waits, before the
     # first feedforward arrives; how long that lasts depends on the machine's load.
     assert np.all(np.abs(errors).max(axis=0) < 10.0), np.abs(errors).max(axis=0)
