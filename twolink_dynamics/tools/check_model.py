@@ -9,12 +9,12 @@ J2).  Exit status: 0 every link is a valid body, 1 some link is not, 2 usage or 
 (one line on stderr).
 """
 
-import argparse
 import sys
 
 import numpy as np
 import yaml
 
+from .cli import OneLineErrorParser
 from ..model.inertia_audit import (
     audit_matrices, audit_robot, load_pseudo_inertia_file, paper_j1, robot_bodies,
     torque_equivalence,
@@ -22,14 +22,6 @@ from ..model.inertia_audit import (
 from ..model.robot_params import PARAMETER_DOCS, RobotParams, RobotParamsError
 
 PROG = 'check_model'
-
-
-class _Parser(argparse.ArgumentParser):
-    """Argument parser that exits with status 2 and one line on a usage error."""
-
-    def error(self, message):
-        sys.stderr.write(f'{PROG}: error: {message}\n')
-        sys.exit(2)
 
 
 def _matrix_text(matrix, indent='    '):
@@ -122,7 +114,7 @@ def _check_matrices(path):
 
 def main(argv=None):
     """Run the command line; return the exit status."""
-    parser = _Parser(prog=PROG, description=__doc__.split('\n\n')[0])
+    parser = OneLineErrorParser(prog=PROG, description=__doc__.split('\n\n')[0])
     parser.add_argument('robot', nargs='?', metavar='ROBOT_YAML',
                         help='robot parameter file (ROS 2 params file)')
     parser.add_argument('--pseudo-inertia', metavar='FILE',

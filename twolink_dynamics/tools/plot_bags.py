@@ -8,22 +8,14 @@ into DIR/<bag name>/.  Files of a figure the paper has carry its number
 (``fig22_tau1_vs_theta1.png``).  Exit status: 0 done, 2 usage or bag error (one line).
 """
 
-import argparse
 import os
 import sys
 
+from .cli import OneLineErrorParser
 from ..bag.typestore import BagError
 from ..plots.figures import DPI, find_bags, load_run, save_figures
 
 PROG = 'plot_bags'
-
-
-class _Parser(argparse.ArgumentParser):
-    """Argument parser that exits with status 2 and one line on a usage error."""
-
-    def error(self, message):
-        sys.stderr.write(f'{PROG}: error: {message}\n')
-        sys.exit(2)
 
 
 def plot_bags(path, output, dpi=DPI, out=None):
@@ -50,7 +42,7 @@ def plot_bags(path, output, dpi=DPI, out=None):
 
 def main(argv=None):
     """Run the command line; return the exit status."""
-    parser = _Parser(prog=PROG, description=__doc__.split('\n\n')[0])
+    parser = OneLineErrorParser(prog=PROG, description=__doc__.split('\n\n')[0])
     parser.add_argument('path', metavar='BAG_OR_FOLDER')
     parser.add_argument('--output', required=True, metavar='DIR', help='folder for the PNGs')
     parser.add_argument('--dpi', type=int, default=DPI, help=f'resolution (default {DPI})')

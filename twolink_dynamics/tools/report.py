@@ -8,12 +8,12 @@ a table of peak |torque| per part and joint for each bag, and the figures.  Exit
 0 written (whatever the checks say), 2 usage or bag error (one line on stderr).
 """
 
-import argparse
 import os
 import sys
 
 import numpy as np
 
+from .cli import OneLineErrorParser
 from ..bag.typestore import BagError
 from ..model.paper_cases import PAPER_CASES
 from ..model.torque_split import PART_LABELS, PARTS
@@ -21,14 +21,6 @@ from ..plots.figures import DPI, find_bags, load_run, robot_text, save_figures
 from ..plots.observations import check_observations
 
 PROG = 'report'
-
-
-class _Parser(argparse.ArgumentParser):
-    """Argument parser that exits with status 2 and one line on a usage error."""
-
-    def error(self, message):
-        sys.stderr.write(f'{PROG}: error: {message}\n')
-        sys.exit(2)
 
 
 def _cell(text):
@@ -130,7 +122,7 @@ def write_report(bag_folder, output, figures_dir=None, dpi=DPI, out=None,
 
 def main(argv=None):
     """Run the command line; return the exit status."""
-    parser = _Parser(prog=PROG, description=__doc__.split('\n\n')[0])
+    parser = OneLineErrorParser(prog=PROG, description=__doc__.split('\n\n')[0])
     parser.add_argument('folder', metavar='BAG_FOLDER')
     parser.add_argument('--output', required=True, metavar='FILE.md')
     parser.add_argument('--figures', metavar='DIR',
