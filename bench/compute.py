@@ -1,5 +1,7 @@
 """Compute benchmarks: the ACC/CENT/COR/GRV/TOTAL split, one sample and a batch."""
 
+import os
+import sys
 import time
 import timeit
 
@@ -7,6 +9,11 @@ import numpy as np
 
 from twolink_dynamics.model.robot_params import RobotParams
 from twolink_dynamics.model.torque_split import torque_split, torque_split_one
+
+# The Pinocchio model is the tests' own reference (test/pinocchio_reference.py).
+TEST_DIR = os.path.join(os.path.dirname(os.path.dirname(os.path.abspath(__file__))), 'test')
+if TEST_DIR not in sys.path:
+    sys.path.append(TEST_DIR)
 
 
 def random_states(n, seed=1):
@@ -17,38 +24,10 @@ def random_states(n, seed=1):
     return q, qd, qdd
 
 
-def _a01_home(d1):
-    """Rotation and origin of frame 1 of (2.1) at q1 = 0 (as in the tests)."""
-    rotation = np.array([[1.0, 0.0, 0.0], [0.0, 0.0, 1.0], [0.0, -1.0, 0.0]])
-    return rotation, np.array([0.0, 0.0, d1])
-
-
-def pinocchio_model(params):
-    """Rigid-body model of the arm; copied from test/test_model_torque_split.py."""
-    import pinocchio as pin
-    model = pin.Model()
-    joint1 = model.addJoint(0, pin.JointModelRZ(), pin.SE3.Identity(), 'joint1')
-    rotation, origin = _a01_home(params.d1)
-    joint2 = model.addJoint(joint1, pin.JointModelRZ(), pin.SE3(rotation, origin), 'joint2')
-    perpendicular1 = params.i1 / 2.0 + params.m1 * params.d1 ** 2 / 12.0
-    model.appendBodyToJoint(
-        joint1,
-        pin.Inertia(params.m1, np.array([0.0, 0.0, params.d1 / 2.0]),
-                    np.diag([perpendicular1, perpendicular1, params.i1])),
-        pin.SE3.Identity())
-    rod = params.m2 * params.a2 ** 2 / 12.0
-    model.appendBodyToJoint(
-        joint2,
-        pin.Inertia(params.m2, np.array([params.a2 / 2.0, 0.0, 0.0]),
-                    np.diag([0.0, rod, rod])),
-        pin.SE3.Identity())
-    model.gravity.linear = np.array([0.0, 0.0, params.g])      # z0 points down
-    return model
-
-
 def make_pinocchio_split(params):
     """Return the split from Pinocchio's Python API: five calls per state."""
     import pinocchio as pin
+    from pinocchio_reference import pinocchio_model
     model = pinocchio_model(params)
     data = model.createData()
     zero = np.zeros(2)

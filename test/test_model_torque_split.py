@@ -18,6 +18,7 @@ import math
 import numpy as np
 from numpy.testing import assert_allclose, assert_array_equal
 import pinocchio as pin
+from pinocchio_reference import pinocchio_model
 import pytest
 
 from twolink_dynamics.model.bang_bang_profile import bang_bang_profile
@@ -209,44 +210,11 @@ def _mass_matrix_from_split(params, q):
 
 # --- a. Pinocchio --------------------------------------------------------------------------
 
-def _pinocchio_model(params):
-    """Rigid-body model of Fig. 1 from the DH frames: RZ at the origin, RZ at frame 1."""
-    model = pin.Model()
-    joint1 = model.addJoint(0, pin.JointModelRZ(), pin.SE3.Identity(), 'joint1')
-    # Frame 1 of (2.1) at q1 = 0: rotation of A01(0), origin (0, 0, d1) in frame 0.
-    a01_home = _a01(np.float64(0.0), params.d1)
-    frame1 = pin.SE3(a01_home[:3, :3], a01_home[:3, 3])
-    joint2 = model.addJoint(joint1, pin.JointModelRZ(), frame1, 'joint2')
-    # Link 1: COM on z0 at d1/2, axial moment i1 about z0 (physically valid perpendiculars).
-    perpendicular1 = params.i1 / 2.0 + params.m1 * params.d1 ** 2 / 12.0
-    model.appendBodyToJoint(
-        joint1,
-        pin.Inertia(params.m1, np.array([0.0, 0.0, params.d1 / 2.0]),
-                    np.diag([perpendicular1, perpendicular1, params.i1])),
-        pin.SE3.Identity())
-    # Link 2: thin uniform rod along x of the joint-2 frame, from the joint to the tip.
-    rod = params.m2 * params.a2 ** 2 / 12.0
-    model.appendBodyToJoint(
-        joint2,
-        pin.Inertia(params.m2, np.array([params.a2 / 2.0, 0.0, 0.0]), np.diag([0.0, rod, rod])),
-        pin.SE3.Identity())
-    if params.payload_mass > 0.0:
-        # Payload: a point mass at the payload offset from the tip (a2 along x of the frame).
-        model.appendBodyToJoint(
-            joint2,
-            pin.Inertia(params.payload_mass,
-                        np.array([params.a2 + params.payload_offset_x,
-                                  params.payload_offset_y, 0.0]), np.zeros((3, 3))),
-            pin.SE3.Identity())
-    model.gravity.linear = np.array([0.0, 0.0, params.g])      # z0 points down
-    return model
-
-
 @pytest.mark.parametrize('name', PARAM_IDS)
 def test_pinocchio_model_reproduces_the_dh_frames(name):
     """The joint-2 frame times a2 along x equals A01 A12 of the paper, for any angles."""
     params = PARAM_SETS[name]
-    model = _pinocchio_model(params)
+    model = pinocchio_model(params)
     data = model.createData()
     tip_offset = pin.SE3(np.eye(3), np.array([params.a2, 0.0, 0.0]))
     q, _, _ = _random_states(1, 25)
@@ -257,7 +225,7 @@ def test_pinocchio_model_reproduces_the_dh_frames(name):
 
 
 def _pinocchio_terms(params, q, qd, qdd):
-    model = _pinocchio_model(params)
+    model = pinocchio_model(params)
     data = model.createData()
     zero = np.zeros(2)
     total = pin.rnea(model, data, q, qd, qdd).copy()
@@ -290,7 +258,7 @@ def test_split_matches_pinocchio(name):
 def test_pinocchio_gravity_sign_convention():
     """With z0 down, GRV2 > 0 at home (link horizontal) and 0 when hanging (theta2 = -90)."""
     params = PARAM_SETS['paper_default']
-    model = _pinocchio_model(params)
+    model = pinocchio_model(params)
     data = model.createData()
     home = pin.computeGeneralizedGravity(model, data, np.array([0.4, 0.0])).copy()
     hanging = pin.computeGeneralizedGravity(model, data, np.array([0.4, -math.pi / 2]))
