@@ -8,7 +8,6 @@ JointState setpoints on ``joint_setpoints`` with the header stamp set to the wal
 of its callback; latency = receive time - stamp (both processes on one machine).
 """
 
-import json
 import math
 import signal
 import sys
@@ -21,7 +20,7 @@ from rclpy.node import Node
 from rclpy.signals import SignalHandlerOptions
 from sensor_msgs.msg import JointState
 
-from bench.peers import wait_to_start
+from bench.peers import wait_to_start, write_result
 from twolink_dynamics.ros.qos import STREAM_QOS
 
 
@@ -69,9 +68,7 @@ def sender():
             rclpy.duration.Duration(seconds=5.0)))
         return 0
     finally:
-        if p['out_file']:
-            with open(p['out_file'], 'w') as stream:
-                json.dump(result, stream)
+        write_result(p['out_file'], result)
         node.destroy_node()
         rclpy.shutdown()
 

@@ -36,3 +36,10 @@ def read_result(path, result):
     except (OSError, ValueError):
         result['sent'] = 0
     return result
+
+
+def write_result(path, result):
+    """Write a peer's ``result`` as JSON for :func:`read_result`; nothing if ``path`` is ''."""
+    if path:
+        with open(path, 'w') as stream:
+            json.dump(result, stream)

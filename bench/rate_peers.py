@@ -1,6 +1,5 @@
 """Publisher of the recorder and player benchmarks (``-p role:=publisher``)."""
 
-import json
 import time
 
 import rclpy
@@ -8,7 +7,7 @@ from rclpy.node import Node
 from rclpy.signals import SignalHandlerOptions
 from sensor_msgs.msg import JointState
 
-from bench.peers import wait_to_start
+from bench.peers import wait_to_start, write_result
 from twolink_dynamics.ros.qos import STREAM_QOS
 
 
@@ -50,9 +49,7 @@ def main():
             rclpy.duration.Duration(seconds=10.0))) for pub in publishers)
         return 0
     finally:
-        if p['out_file']:
-            with open(p['out_file'], 'w') as stream:
-                json.dump(result, stream)
+        write_result(p['out_file'], result)
         node.destroy_node()
         rclpy.shutdown()
 
