@@ -80,15 +80,15 @@ def run_case(case, robot_path, rate=100.0, input_topic='joint_states', domain_id
     spin_with = ['-p', f'executor:={executor}']
     context = rclpy.Context()
     rclpy.init(context=context, domain_id=domain_id)
-    executor = SingleThreadedExecutor(context=context)
+    collector_executor = SingleThreadedExecutor(context=context)
     collector = None
 
     def spin_until(predicate, seconds):
-        return wait_until(predicate, seconds, executor.spin_once)
+        return wait_until(predicate, seconds, collector_executor.spin_once)
 
     try:
         collector = Collector(name=f'twolink_run_collector_{os.getpid()}', context=context)
-        executor.add_node(collector)
+        collector_executor.add_node(collector)
         with ProcessGroup(env, log_dir) as group:
             recorder = None
             if bag is not None:
@@ -148,7 +148,7 @@ def run_case(case, robot_path, rate=100.0, input_topic='joint_states', domain_id
     finally:
         if collector is not None:
             collector.destroy_node()
-        executor.shutdown()
+        collector_executor.shutdown()
         rclpy.shutdown(context=context)
 
 
