@@ -89,10 +89,12 @@ def test_closed_loop_tracks_holds_when_feedforward_stops_and_records(ros_graph, 
     errors = np.degrees(np.array(errors))
     # fig36 and the 0.3 s after it give about 130 setpoints, each within a step of a state.
     assert len(errors) >= 100, (len(errors), len(setpoints))
-    # The peak includes the sag of link 2 under PD alone while the arm waits, before the
-    # first feedforward arrives; how long that lasts depends on the machine's load.
-    assert np.all(np.abs(errors).max(axis=0) < 10.0), np.abs(errors).max(axis=0)
-    assert np.all(np.sqrt((errors ** 2).mean(axis=0)) < 2.5)
+    # The peak is the sag of link 2 under PD alone while the arm waits for the first setpoint
+    # (m2 g a2 / 2 / kp = 2.8 deg). The controller waits for fresh setpoints and feedforward
+    # (wait_for_inputs) and sim_arm for the controller (lockstep), so stalls of the processes
+    # do not add to it: several runs with both cores busy gave 2.91-2.92 deg.
+    peak, rms = np.abs(errors).max(axis=0), np.sqrt((errors ** 2).mean(axis=0))
+    assert np.all(peak < 5.0) and np.all(rms < 2.0), (peak, rms)
     used = collector.messages[FEEDFORWARD_USED_TOPIC]
     assert any(abs(m.effort[1]) > 1.0 for m in used), 'the feedforward was never applied'
 
@@ -162,3 +164,78 @@ def test_sim_arm_ignores_bad_commands_and_takes_float64_multiarray(ros_graph):
         lambda: stamp_ns(collector.messages['/joint_states'][-1]) > 0, 20.0)
     last = collector.messages['/joint_states'][-1]
     assert list(last.effort) == [0.5, 0.0] and sim.poll() is None
+
+
+def joint_state(t_ns, position=(), velocity=(), effort=()):
+    msg = JointState()
+    msg.header.stamp.sec, msg.header.stamp.nanosec = divmod(int(t_ns), 1_000_000_000)
+    msg.name = ['joint1', 'joint2']
+    msg.position, msg.velocity, msg.effort = list(position), list(velocity), list(effort)
+    return msg
+
+
+@pytest.mark.ros
+def test_controller_waits_for_fresh_inputs_before_answering_a_state(ros_graph):
+    controller = ros_graph.start('effort_controller', '-p', 'wait_for_inputs:=true',
+                                 '-p', 'input_wait_timeout:=1.0', '-p', 'feedback_timeout:=0.0',
+                                 '-p', 'error_log_period:=0.0')
+    collector = ros_graph.add(Collector, {'effort_command': JointState,
+                                          FEEDFORWARD_USED_TOPIC: JointState})
+    source = ros_graph.add(Node, 'input_source')
+    publishers = {topic: source.create_publisher(JointState, topic, STREAM_QOS)
+                  for topic in ('joint_setpoints', 'feedforward_effort', '/joint_states')}
+    assert ros_graph.spin_until(
+        lambda: all(p.get_subscription_count() >= 1 for p in publishers.values())
+        and collector.publishers_matched(['effort_command', FEEDFORWARD_USED_TOPIC]), 30.0)
+    ms = 1_000_000
+    q, qd = (0.05, -0.1), (0.2, 0.3)
+    answers = collector.messages[FEEDFORWARD_USED_TOPIC]
+
+    def answer_to(t_ns):
+        return [m for m in answers if stamp_ns(m) == t_ns]
+
+    def publish_inputs(t_ns, position, effort):
+        publishers['joint_setpoints'].publish(joint_state(t_ns, position, (0.0, 0.0)))
+        publishers['feedforward_effort'].publish(joint_state(t_ns, effort=effort))
+
+    def track_from(t_ns):
+        """Send states stamped t_ns + k ns until one is answered with fresh inputs."""
+        for k in range(1, 200):
+            publishers['/joint_states'].publish(joint_state(t_ns + k, q, qd))
+            if ros_graph.spin_until(lambda: answer_to(t_ns + k), 5.0) and any(
+                    m.effort[0] != 0.0 for m in answer_to(t_ns + k)):
+                return
+        raise AssertionError(controller.output())
+
+    # Tracking with the setpoint and feedforward stamped 0.
+    publish_inputs(0, (0.1, 0.2), (1.0, 2.0))
+    track_from(0)
+
+    # A state 100 ms on: the setpoint is stale. The state waits 1 s (wall), then is answered
+    # with the arm held and zero feedforward, and the controller says why.
+    publishers['/joint_states'].publish(joint_state(100 * ms, q, qd))
+    assert ros_graph.spin_until(lambda: answer_to(100 * ms), 30.0), controller.output()
+    assert list(answer_to(100 * ms)[0].effort) == [0.0, 0.0]
+    assert ros_graph.spin_until(lambda: '[input_wait] waited' in controller.output(), 10.0)
+    line = next(x for x in controller.output().splitlines() if '[input_wait]' in x)
+    assert 'stale_setpoint' in line and 't = 0.100 s' in line
+    waited = float(line.split('waited ')[1].split(' s')[0])
+    assert waited >= 1.0, line
+
+    # Fresh inputs again, then a state that arrives before its setpoint and feedforward: it is
+    # answered once, with them, whatever order the three arrive in.
+    publish_inputs(200 * ms, (0.3, 0.4), (3.0, 4.0))
+    track_from(200 * ms)
+    commands = collector.messages['effort_command']
+    publishers['/joint_states'].publish(joint_state(300 * ms, q, qd))
+    ros_graph.spin_for(0.3)   # gives the state a head start; the result must not depend on it
+    publish_inputs(300 * ms, (0.5, 0.6), (5.0, 6.0))
+    assert ros_graph.spin_until(
+        lambda: [m for m in commands if stamp_ns(m) == 300 * ms], 30.0), controller.output()
+    ros_graph.spin_for(0.2)
+    assert [list(m.effort) for m in answer_to(300 * ms)] == [[5.0, 6.0]]
+    (command,) = [m for m in commands if stamp_ns(m) == 300 * ms]
+    expected = [100.0 * (sp - x) + 10.0 * (0.0 - v) + f
+                for sp, x, v, f in zip((0.5, 0.6), q, qd, (5.0, 6.0))]
+    assert np.allclose(command.effort, expected, rtol=0, atol=1e-12)
+    assert controller.poll() is None

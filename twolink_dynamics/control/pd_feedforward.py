@@ -142,6 +142,10 @@ class EffortController:
         }
         return texts[state]
 
+    def input_state(self, stamp_ns: int) -> str:
+        """Return the state (one of :data:`STATES`) a joint state at ``stamp_ns`` would get."""
+        return self._inputs(stamp_ns)[0]
+
     def update(self, stamp_ns: int, q, qd) -> Command:
         """Return the command for the joint state (position, velocity) stamped ``stamp_ns``."""
         q = tuple(float(v) for v in q)

@@ -7,6 +7,14 @@ The law and the matching of setpoints and feedforward by stamp live in
 :mod:`twolink_dynamics.control.pd_feedforward`. When setpoints or feedforward stop arriving
 the arm is held with zero feedforward and an error says which input stopped; when
 /joint_states stops (wall clock, ``feedback_timeout``), one zero command is sent.
+
+For a simulated arm in lockstep (sim_arm waits for the answer to each state),
+``wait_for_inputs`` makes the controller answer a joint state only once its setpoint and
+feedforward are fresh, waiting at most ``input_wait_timeout`` (wall clock): simulated time
+then never runs ahead of the setpoint and feedforward pipeline, however slow the processes
+are. Without a setpoint stamped at or before the state (before the first one) nothing is
+waited for; after a timeout the arm is held as usual and the next states are answered at
+once until the inputs are fresh again. A real arm cannot wait, so it is off by default.
 """
 
 import math
@@ -50,6 +58,13 @@ class EffortControllerNode(Node):
         array_topic = declare(self, 'command_array_topic', '',
                               'if set, also publish the command as std_msgs/Float64MultiArray '
                               'in joint order here')
+        self.wait_for_inputs = declare(
+            self, 'wait_for_inputs', False, 'simulated arm in lockstep only: answer a joint '
+            'state once its setpoint and feedforward are fresh (waiting at most '
+            'input_wait_timeout)')
+        self.input_wait_timeout = declare(
+            self, 'input_wait_timeout', 0.25, 'longest wait for fresh inputs [s, wall clock] '
+            'before holding the arm; keep it below sim_arm lockstep_timeout', 1e-3, 3600.0)
         log_period = declare(self, 'error_log_period', 1.0,
                              'at most one error line per reason and period [s]', 0.0, 3600.0)
         self.executor_kind = declare(self, 'executor', 'single_threaded',
@@ -71,12 +86,18 @@ class EffortControllerNode(Node):
         self.steady = Clock(clock_type=ClockType.STEADY_TIME)
         self.last_state_wall = None
         self.feedback_lost = False
+        self.pending = None          # (header, stamp_ns, q, qd, wall ns) awaiting fresh inputs
+        self.gave_up_waiting = False
+        if self.wait_for_inputs:
+            self.input_timer = self.create_timer(0.01, self.check_pending, clock=self.steady)
         if self.feedback_timeout > 0.0:
             self.watchdog = self.create_timer(min(0.05, self.feedback_timeout / 2),
                                               self.check_feedback, clock=self.steady)
         self.get_logger().info(
             f'PD kp={kp} kd={kd}, feedforward {"on" if use_feedforward else "off"}, '
-            f'max_age {max_age} s; commands on {self.command_publisher.topic_name}')
+            f'max_age {max_age} s; commands on {self.command_publisher.topic_name}' + (
+                f'; waits up to {self.input_wait_timeout} s for fresh inputs'
+                if self.wait_for_inputs else ''))
 
     def on_event(self, state, text):
         if state == 'tracking':
@@ -96,11 +117,13 @@ class EffortControllerNode(Node):
         values = self._read(msg, ('position', 'velocity'), 'joint_setpoints')
         if values is not None:
             self.controller.add_setpoint(stamp_to_ns(msg.header.stamp), *values)
+            self.answer_pending_if_ready()
 
     def on_feedforward(self, msg: JointState):
         values = self._read(msg, ('effort',), 'feedforward_effort')
         if values is not None:
             self.controller.add_feedforward(stamp_to_ns(msg.header.stamp), values[0])
+            self.answer_pending_if_ready()
 
     def on_joint_state(self, msg: JointState):
         values = self._read(msg, ('position', 'velocity'), '/joint_states')
@@ -110,12 +133,49 @@ class EffortControllerNode(Node):
         if self.feedback_lost:
             self.feedback_lost = False
             self.get_logger().info('/joint_states arrive again')
-        command = self.controller.update(stamp_to_ns(msg.header.stamp), *values)
+        if self.pending is not None:
+            # The arm did not wait for the answer (sim_arm free-running): answer it as it is.
+            self.answer(*self.pending[:4])
+            self.pending = None
+        stamp_ns = stamp_to_ns(msg.header.stamp)
+        if self.wait_for_inputs:
+            state = self.controller.input_state(stamp_ns)
+            if state == 'tracking':
+                self.gave_up_waiting = False
+            # With no setpoint stamped at or before the state, none will come: do not wait.
+            elif state != 'no_setpoint' and not self.gave_up_waiting:
+                self.pending = (msg.header, stamp_ns, *values, self.last_state_wall)
+                return
+        self.answer(msg.header, stamp_ns, *values)
+
+    def answer_pending_if_ready(self):
+        if self.pending is not None and (
+                self.controller.input_state(self.pending[1]) == 'tracking'):
+            pending, self.pending = self.pending, None
+            self.answer(*pending[:4])
+
+    def check_pending(self):
+        if self.pending is None:
+            return
+        waited = (self.steady.now().nanoseconds - self.pending[4]) * 1e-9
+        if waited > self.input_wait_timeout:
+            state = self.controller.input_state(self.pending[1])
+            self.get_logger().error(
+                f'[input_wait] waited {waited:.3f} s for fresh inputs ({state}) to answer the '
+                f'joint state at t = {self.pending[1] * 1e-9:.3f} s: holding the arm and '
+                'answering at once until the inputs are fresh again')
+            self.gave_up_waiting = True
+            pending, self.pending = self.pending, None
+            self.answer(*pending[:4])
+
+    def answer(self, header, stamp_ns, q, qd):
+        """Publish the command for the joint state stamped ``stamp_ns``."""
+        command = self.controller.update(stamp_ns, q, qd)
         if not all(math.isfinite(v) for v in command.effort):
             self.errors.error('non_finite_effort', f'effort {command.effort} is not finite: '
                               'sending zero')
             command = command._replace(effort=(0.0, 0.0))
-        self.publish(msg.header, command.effort, command.feedforward)
+        self.publish(header, command.effort, command.feedforward)
 
     def publish(self, header, effort, feedforward):
         out = JointState()
@@ -132,7 +192,7 @@ class EffortControllerNode(Node):
         self.feedforward_publisher.publish(used)
 
     def check_feedback(self):
-        if self.last_state_wall is None or self.feedback_lost:
+        if self.last_state_wall is None or self.feedback_lost or self.pending is not None:
             return
         silent = (self.steady.now().nanoseconds - self.last_state_wall) * 1e-9
         if silent > self.feedback_timeout:

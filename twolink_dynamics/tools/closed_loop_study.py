@@ -213,7 +213,10 @@ def start_sim_graph(group, robot_path, case, params, bag=None, use_feedforward=T
         *extra_sim_args])
     processes['effort_controller'] = group.start(CONTROLLER, [
         *sim_time, '-p', f'kp:=[{kp[0]!r}, {kp[1]!r}]', '-p', f'kd:=[{kd[0]!r}, {kd[1]!r}]',
-        '-p', f'use_feedforward:={str(bool(use_feedforward)).lower()}'])
+        '-p', f'use_feedforward:={str(bool(use_feedforward)).lower()}',
+        # sim_arm steps in lockstep with the controller, and the controller waits for fresh
+        # setpoints and feedforward: simulated time never runs ahead of the ROS pipeline.
+        '-p', 'wait_for_inputs:=true'])
     # dynamics_node opens its input once the controller (and the recorder) can hear it.
     listeners = 1 + (bag is not None)
     processes['dynamics_node'] = group.start(DYNAMICS, [
