@@ -86,7 +86,7 @@ class EffortControllerNode(Node):
         self.steady = Clock(clock_type=ClockType.STEADY_TIME)
         self.last_state_wall = None
         self.feedback_lost = False
-        self.pending = None          # (header, stamp_ns, q, qd, wall ns) awaiting fresh inputs
+        self.pending = None          # (header, stamp_ns, q, qd) of the newest state, unanswered
         self.gave_up_waiting = False
         if self.wait_for_inputs:
             self.input_timer = self.create_timer(0.01, self.check_pending, clock=self.steady)
@@ -135,8 +135,7 @@ class EffortControllerNode(Node):
             self.get_logger().info('/joint_states arrive again')
         if self.pending is not None:
             # The arm did not wait for the answer (sim_arm free-running): answer it as it is.
-            self.answer(*self.pending[:4])
-            self.pending = None
+            self.answer_pending()
         stamp_ns = stamp_to_ns(msg.header.stamp)
         if self.wait_for_inputs:
             state = self.controller.input_state(stamp_ns)
@@ -144,20 +143,24 @@ class EffortControllerNode(Node):
                 self.gave_up_waiting = False
             # With no setpoint stamped at or before the state, none will come: do not wait.
             elif state != 'no_setpoint' and not self.gave_up_waiting:
-                self.pending = (msg.header, stamp_ns, *values, self.last_state_wall)
+                self.pending = (msg.header, stamp_ns, *values)
                 return
         self.answer(msg.header, stamp_ns, *values)
+
+    def answer_pending(self):
+        pending, self.pending = self.pending, None
+        self.answer(*pending)
 
     def answer_pending_if_ready(self):
         if self.pending is not None and (
                 self.controller.input_state(self.pending[1]) == 'tracking'):
-            pending, self.pending = self.pending, None
-            self.answer(*pending[:4])
+            self.answer_pending()
 
     def check_pending(self):
         if self.pending is None:
             return
-        waited = (self.steady.now().nanoseconds - self.pending[4]) * 1e-9
+        # The pending state is always the newest one received.
+        waited = (self.steady.now().nanoseconds - self.last_state_wall) * 1e-9
         if waited > self.input_wait_timeout:
             state = self.controller.input_state(self.pending[1])
             self.get_logger().error(
@@ -165,8 +168,7 @@ class EffortControllerNode(Node):
                 f'joint state at t = {self.pending[1] * 1e-9:.3f} s: holding the arm and '
                 'answering at once until the inputs are fresh again')
             self.gave_up_waiting = True
-            pending, self.pending = self.pending, None
-            self.answer(*pending[:4])
+            self.answer_pending()
 
     def answer(self, header, stamp_ns, q, qd):
         """Publish the command for the joint state stamped ``stamp_ns``."""
