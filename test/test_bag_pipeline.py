@@ -17,6 +17,7 @@ import pytest
 from rclpy.node import Node
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
+from stamped_messages import stamp_ns
 
 from twolink_dynamics.bag.reader import BagReader
 from twolink_dynamics.bag.repair import repair_bag
@@ -33,10 +34,6 @@ DATA_TOPICS = ['joint_setpoints', 'joint_setpoint_trajectory', 'feedforward_effo
                'feedforward_effort/grv']
 REFERENCE_BAGS = os.path.join(os.path.dirname(os.path.dirname(os.path.abspath(__file__))),
                               'bags')
-
-
-def stamp_ns(msg):
-    return msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec
 
 
 def mcap_messages(bag):

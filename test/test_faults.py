@@ -14,6 +14,7 @@ from diagnostic_msgs.msg import DiagnosticArray
 import numpy as np
 import pytest
 from sensor_msgs.msg import JointState
+from stamped_messages import stamp_ns
 
 from twolink_dynamics.bag.reader import BagReader
 from twolink_dynamics.config_paths import case_file, robot_file
@@ -33,10 +34,6 @@ FF_TOPICS = list(PART_TOPICS.values())
 #: At most this many of the last samples may be in flight when a writer is killed.
 IN_FLIGHT = 50
 WAIT_FOR_COLLECTOR = ('-p', 'wait_for_subscribers:=1', '-p', 'wait_for_part_subscribers:=1')
-
-
-def stamp_ns(msg):
-    return msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec
 
 
 def recorder_subscribed(node, topics):

@@ -7,6 +7,7 @@ closed form (2.39)/(2.40) evaluated on the setpoint that produced it.
 
 import numpy as np
 import pytest
+from stamped_messages import stamp_ns
 
 from twolink_dynamics.config_paths import robot_file
 from twolink_dynamics.model.bang_bang_profile import bang_bang_profile
@@ -15,10 +16,6 @@ from twolink_dynamics.model.robot_params import load_robot_params
 from twolink_dynamics.model.torque_split import PARTS, torque_split
 from twolink_dynamics.nodes.dynamics_node import PART_TOPICS
 from twolink_dynamics.tools.run_case import format_peak_table, peak_table, run_case
-
-
-def stamp_ns(msg):
-    return msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec
 
 
 def check_run(run, rate, input_topic):

@@ -12,6 +12,7 @@ import pytest
 from rclpy.node import Node
 from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
 from sensor_msgs.msg import JointState
+from stamped_messages import joint_state, stamp_ns
 from std_msgs.msg import Float64MultiArray
 
 from twolink_dynamics.bag.reader import read_messages
@@ -24,10 +25,6 @@ from twolink_dynamics.ros.qos import STREAM_QOS
 from twolink_dynamics.tools.closed_loop_study import start_sim_graph, start_trajectory
 
 CASE = 'fig36'
-
-
-def stamp_ns(msg):
-    return msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec
 
 
 class Group:
@@ -164,14 +161,6 @@ def test_sim_arm_ignores_bad_commands_and_takes_float64_multiarray(ros_graph):
         lambda: stamp_ns(collector.messages['/joint_states'][-1]) > 0, 20.0)
     last = collector.messages['/joint_states'][-1]
     assert list(last.effort) == [0.5, 0.0] and sim.poll() is None
-
-
-def joint_state(t_ns, position=(), velocity=(), effort=()):
-    msg = JointState()
-    msg.header.stamp.sec, msg.header.stamp.nanosec = divmod(int(t_ns), 1_000_000_000)
-    msg.name = ['joint1', 'joint2']
-    msg.position, msg.velocity, msg.effort = list(position), list(velocity), list(effort)
-    return msg
 
 
 @pytest.mark.ros

@@ -12,16 +12,13 @@ from rclpy.node import Node
 from rclpy.qos import QoSProfile, ReliabilityPolicy
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
+from stamped_messages import stamp_ns
 from trajectory_msgs.msg import JointTrajectory
 
 from twolink_dynamics.model.bang_bang_profile import bang_bang_profile
 from twolink_dynamics.ros.collector import Collector
 
 START_NS = 1000 * 1_000_000_000
-
-
-def stamp_ns(msg):
-    return msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec
 
 
 class SimClock:
