@@ -24,6 +24,10 @@
        for: it comes from pip (requirements.txt), e.g. pip install mujoco==4.0.1. -->
   <exec_depend>python3-matplotlib</exec_depend>
   <exec_depend>python3-scipy</exec_depend>
+  <!-- URDF arms: Pinocchio parses the URDF and holds the model (pip: pin==4.1.0); numba
+       compiles the O(n) split (pip: numba==0.68.1) -->
+  <exec_depend>pinocchio</exec_depend>
+  <exec_depend>python3-numba</exec_depend>
   <!-- rosbags (bag I/O) has no rosdep key: pip install rosbags==0.11.9 (requirements.txt) -->
 
   <test_depend>ament_flake8</test_depend>

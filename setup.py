@@ -25,7 +25,7 @@ setup(
     data_files=[
         ('share/ament_index/resource_index/packages', ['resource/' + PACKAGE]),
         ('share/' + PACKAGE, ['package.xml', 'README.md']),
-        ('share/' + PACKAGE + '/config', glob('config/*.yaml')),
+        ('share/' + PACKAGE + '/config', sorted(glob('config/*.yaml') + glob('config/*.urdf'))),
     ] + tree('config/cases'),
     install_requires=['setuptools'],
     zip_safe=True,
@@ -50,6 +50,7 @@ setup(
             'check_model = twolink_dynamics.tools.check_model:main',
             'plot_bags = twolink_dynamics.tools.plot_bags:main',
             'report = twolink_dynamics.tools.report:main',
+            'write_urdf = twolink_dynamics.tools.write_urdf:main',
         ],
     },
 )

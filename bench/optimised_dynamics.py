@@ -77,7 +77,7 @@ def measure(n=5000, repeat=5, params_file=None):
                 msgs = _messages(n)
                 start = time.perf_counter()
                 for m in msgs:
-                    node.on_joint_state(m)
+                    node.on_joint_state(m, {'publication_sequence_number': 0})
                 times[name].append((time.perf_counter() - start) / n)
         for node in nodes.values():
             node.destroy_node()

@@ -176,6 +176,9 @@ def test_infinite_and_huge_values(ros_graph):
 def test_errors_are_rate_limited(ros_graph):
     harness = Harness(ros_graph)
     harness.process.stop()
+    # One setpoint publisher at a time: the node refuses input with two.
+    harness.source.destroy_publisher(harness.state_pub)
+    harness.source.destroy_publisher(harness.traj_pub)
     harness = Harness(ros_graph, '-p', 'error_log_period:=60.0')
     harness.send(*[joint_state(1.0 + i, names=('a', 'b')) for i in range(20)])
     harness.wait_diagnostics(**{'rejected.missing_joint': 20})

@@ -194,6 +194,12 @@ def fuzz_context():
     assert FED['accepted'] >= MIN_MESSAGES // 5, FED
 
 
+def deliver(node, msg):
+    """Call the node's callback as the executor does: with the next sequence number."""
+    node.test_sequence = getattr(node, 'test_sequence', 0) + 1
+    node.on_joint_state(msg, {'publication_sequence_number': node.test_sequence})
+
+
 def record_publishes(node):
     """
     Replace every feedforward publisher's ``publish`` with a list recorder.
@@ -216,7 +222,7 @@ def feed_and_check(node, messages):
         before = len(published['total'])
         expected = reference.expect(message_stamp_ns(msg), msg.name, msg.position,
                                     msg.velocity)
-        node.on_joint_state(msg)  # any exception escaping fails the test
+        deliver(node, msg)  # any exception escaping fails the test
         outputs = [published[part][before:] for part in PARTS]
         if expected[0] == 'rejected':
             expected_rejected[expected[1]] += 1
@@ -264,7 +270,7 @@ def test_streams_and_limits_in_process(fuzz_context):
             (t0, (0.1, 0.1)),                          # backwards: new stream
         ]
         for stamp_ns, qd in sequence:
-            node.on_joint_state(joint_state(to_time(stamp_ns), JOINTS, q, qd))
+            deliver(node, joint_state(to_time(stamp_ns), JOINTS, q, qd))
         acc = [list(m.effort) for m in published['acc']]
         assert len(acc) == 5 and node.rejected['repeated_stamp'] == 1
         assert acc[0] == [0.0, 0.0] and acc[3] == [0.0, 0.0] and acc[4] == [0.0, 0.0]

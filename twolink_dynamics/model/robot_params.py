@@ -139,28 +139,43 @@ def _find_robot_section(document, node_names):
     return document
 
 
-def load_robot_params(path: str, node_names=('dynamics_node',)) -> RobotParams:
+def read_robot_values(path: str, node_names=('dynamics_node',)) -> dict:
     """
-    Load robot parameters from a ROS 2 params file (``/**: ros__parameters:``) or flat YAML.
+    Read the robot parameters of a ROS 2 params file (``/**: ros__parameters:``) or flat YAML.
 
-    Keys of the params file that are not robot parameters (other node parameters) are
-    ignored; every robot parameter that is present is validated.
+    Returns the raw mapping, not yet validated (the inertia audit wants to see impossible
+    values too). Keys that are other parameters of the package's nodes are skipped; any
+    other key (a typo such as ``m_2``) is refused by name.
     """
     try:
         with open(path, 'r', encoding='utf-8') as stream:
             document = yaml.load(stream, Loader=_Yaml12FloatLoader)
     except OSError as exc:
-        raise RobotParamsError(f'cannot read robot parameter file {path!r}: {exc}') from None
+        raise RobotParamsError(f'cannot read robot parameter file {path!r}: '
+                               f'{exc.strerror or exc}') from None
     except yaml.YAMLError as exc:
-        raise RobotParamsError(f'robot parameter file {path!r} is not valid YAML: {exc}') from None
+        raise RobotParamsError(f'robot parameter file {path!r} is not valid YAML: '
+                               f'{str(exc).splitlines()[0]}') from None
     section = _find_robot_section(document, node_names)
     if not isinstance(section, dict):
         raise RobotParamsError(f'robot parameter file {path!r}: expected a mapping')
+    from ..node_parameters import ALL_PARAMETERS
+    unknown = [k for k in section if k not in PARAMETER_DOCS and k not in ALL_PARAMETERS]
+    if unknown:
+        raise RobotParamsError(
+            f'robot parameter file {path!r}: unknown key(s) {unknown}, which are neither '
+            f'robot parameters ({", ".join(PARAMETER_DOCS)}) nor parameters of a node')
     values = {k: v for k, v in section.items() if k in PARAMETER_DOCS}
     if not values:
         raise RobotParamsError(
             f'robot parameter file {path!r} holds none of {sorted(PARAMETER_DOCS)}')
-    return robot_params_from_mapping(values, source=f'robot parameter file {path!r}')
+    return values
+
+
+def load_robot_params(path: str, node_names=('dynamics_node',)) -> RobotParams:
+    """Load and validate the robot parameters of a file (see :func:`read_robot_values`)."""
+    return robot_params_from_mapping(read_robot_values(path, node_names),
+                                     source=f'robot parameter file {path!r}')
 
 
 def yaml_float(value: float) -> str:

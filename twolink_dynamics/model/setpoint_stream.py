@@ -14,7 +14,8 @@ from typing import NamedTuple, Optional, Sequence
 REJECT_REASONS = (
     'missing_joint', 'duplicate_name', 'length_mismatch', 'missing_position',
     'missing_velocity', 'missing_acceleration', 'non_finite', 'repeated_stamp',
-    'bad_point_count', 'non_finite_result',
+    'bad_point_count', 'non_finite_result', 'multiple_publishers', 'acceleration_limit',
+    'effort_limit',
 )
 
 
@@ -72,6 +73,11 @@ class SetpointStream:
         self._last_stamp_ns: Optional[int] = None
         self._last_qd = None
 
+    @property
+    def last_stamp_ns(self) -> Optional[int]:
+        """Stamp of the previous accepted sample, None at the start of a stream."""
+        return self._last_stamp_ns
+
     def reset(self):
         """Forget the previous sample: the next one starts a new stream."""
         self._last_stamp_ns = None
@@ -112,3 +118,12 @@ class SetpointStream:
         """Make ``sample`` the previous one of the stream (call once it was used)."""
         self._last_stamp_ns = sample.stamp_ns
         self._last_qd = sample.qd
+
+
+def check_limits(values: Sequence[float], limits: Sequence[float], joint_names: Sequence[str],
+                 reason: str, what: str, unit: str):
+    """Raise Rejected(``reason``) if any |value| is over its joint's limit."""
+    over = [f'{name} |{value:.6g}| > {limit:.6g} {unit}'
+            for name, value, limit in zip(joint_names, values, limits) if abs(value) > limit]
+    if over:
+        raise Rejected(reason, f'{what} over the limit: {", ".join(over)}')

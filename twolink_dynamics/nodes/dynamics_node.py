@@ -1,18 +1,22 @@
 """dynamics_node: joint setpoints in, torque feedforward and its ACC/CENT/COR/GRV parts out."""
 
+import functools
 import time
 
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from rclpy.clock import Clock, ClockType
+from rclpy.event_handler import SubscriptionEventCallbacks
 from rclpy.node import Node
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray
 from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
 
-from ..model.setpoint_stream import REJECT_REASONS, Rejected, SetpointStream
+from ..model.input_integrity import InputIntegrity
+from ..model.setpoint_stream import check_limits, REJECT_REASONS, Rejected, SetpointStream
 from ..model.torque_split import PARTS, torque_split_one
 from ..ros.node_main import EXECUTORS, run_node
-from ..ros.params import declare, declare_joint_names, declare_robot_params, ParameterError
+from ..ros.params import (declare, declare_joint_limits, declare_joint_names,
+                          declare_robot_params, ParameterError)
 from ..ros.qos import DIAGNOSTICS_QOS, STREAM_QOS
 from ..ros.stamps import stamp_to_ns
 from ..ros.throttled_log import ThrottledLog
@@ -59,14 +63,25 @@ class DynamicsNode(Node):
         self.executor_kind = declare(self, 'executor', 'single_threaded',
                                      f'executor to spin with: one of {EXECUTORS}')
         self.wait_for_subscribers = declare(
-            self, 'wait_for_subscribers', 0, 'subscribe to the setpoint input only once '
+            self, 'wait_for_subscribers', 1, 'subscribe to the setpoint input only once '
             'feedforward_effort (and the command/trajectory outputs, if set) has this many '
             'matched subscriptions', 0, 1000)
         self.wait_for_part_subscribers = declare(
             self, 'wait_for_part_subscribers', 0, 'and once each of the four part topics has '
             'this many', 0, 1000)
 
+        self.max_acceleration = declare_joint_limits(
+            self, 'max_acceleration', self.joint_names, 'reject a setpoint whose |acceleration| '
+            'is over this [rad/s^2]: one value for all joints or one per joint')
+        self.effort_limits = declare_joint_limits(
+            self, 'effort_limits', self.joint_names, 'reject a setpoint whose |TOTAL| is over '
+            'this [N m]: one value for all joints or one per joint')
+
         self.stream = SetpointStream(self.joint_names, max_gap)
+        self.integrity = InputIntegrity()
+        self.middleware_lost = 0
+        self.publisher_conflict = False
+        self._last_sequence = None
         self.errors = ThrottledLog(self.get_logger(), log_period)
         self.accepted = 0
         self.rejected = dict.fromkeys(REJECT_REASONS, 0)
@@ -118,31 +133,99 @@ class DynamicsNode(Node):
             self.subscribe_input()
 
     def subscribe_input(self):
-        if self.input == 'joint_states':
-            self.subscription = self.create_subscription(
-                JointState, self.input_topic, self.on_joint_state, STREAM_QOS)
-        else:
-            self.subscription = self.create_subscription(
-                JointTrajectory, self.input_topic, self.on_trajectory, STREAM_QOS)
+        msg_type, callback = ((JointState, self.on_joint_state) if self.input == 'joint_states'
+                              else (JointTrajectory, self.on_trajectory))
+        if self.executor_kind == 'events':
+            # rclpy 7.1.6's EventsExecutor raises SystemError on callbacks that take the
+            # message info: without sequence numbers, only stamp gaps count missed samples.
+            callback = functools.partial(callback, info=None)
+            self.get_logger().warning(
+                'executor events: no message info (rclpy 7.1.6), so missed input is counted '
+                'from stamp gaps only and late joins are not detected')
+        self.subscription = self.create_subscription(
+            msg_type, self.input_topic, callback, STREAM_QOS,
+            event_callbacks=SubscriptionEventCallbacks(message_lost=self.on_message_lost))
         self.get_logger().info(
             f'computing feedforward for joints {self.joint_names} from '
             f'{self.subscription.topic_name} with {self.robot}')
 
     # Input -----------------------------------------------------------------------------------
-    def on_joint_state(self, msg: JointState):
+    def publisher_names(self):
+        """Return the nodes that publish our input topic, as 'namespace/name' strings."""
+        return sorted(f'{i.node_namespace.rstrip("/")}/{i.node_name}'
+                      for i in self.get_publishers_info_by_topic(self.subscription.topic_name))
+
+    def check_single_publisher(self) -> bool:
+        """
+        Tell whether the input has one publisher; enter or leave the conflict state.
+
+        With two or more, no sample is used: a backward difference across two publishers'
+        streams is a wrong acceleration, and nothing tells their samples apart. Back to one,
+        the next sample starts a new stream.
+        """
+        conflict = (self.subscription is not None
+                    and self.subscription.get_publisher_count() > 1)
+        if conflict and not self.publisher_conflict:
+            self.get_logger().error(
+                f'[multiple_publishers] {self.subscription.topic_name} has '
+                f'{self.subscription.get_publisher_count()} publishers '
+                f'({", ".join(self.publisher_names())}): no feedforward is published until '
+                'one is left')
+        elif not conflict and self.publisher_conflict:
+            self.get_logger().warning(
+                f'{self.subscription.topic_name} has one publisher again: a new stream starts '
+                '(its first sample has acceleration 0)')
+            self.stream.reset()
+            self.integrity.forget_publisher()
+            self._last_sequence = None
+        self.publisher_conflict = conflict
+        return not conflict
+
+    def admit(self, info, stamp_ns) -> bool:
+        """Account for a received sample's sequence number; False if it must not be used."""
+        if not self.check_single_publisher():
+            self.reject(Rejected('multiple_publishers',
+                                 f'{self.subscription.topic_name} has more than one '
+                                 'publisher'), stamp_ns)
+            return False
+        if info is None:
+            return True
+        sequence = info['publication_sequence_number']
+        event = self.integrity.on_sequence(sequence)
+        if event.new_publisher:
+            self.stream.reset()
+            self._last_sequence = None
+        if event.joined_late:
+            self.get_logger().warning(
+                f'[joined_late] the stream on {self.subscription.topic_name} began before '
+                f'this node received it: its first {event.missed} sample(s) were missed '
+                f'(first sequence number {sequence})')
+        elif event.missed:
+            self.errors.error('missed', f'{event.missed} setpoint(s) before the one stamped '
+                              f'{stamp_ns} ns never arrived (sequence {sequence})')
+        return True
+
+    def on_message_lost(self, info):
+        self.middleware_lost += info.total_count_change
+
+    def on_joint_state(self, msg: JointState, info):
         self._received_in_period += 1
         stamp_ns = stamp_to_ns(msg.header.stamp)
+        if not self.admit(info, stamp_ns):
+            return
         try:
             sample = self.stream.from_joint_state(stamp_ns, msg.name, msg.position,
                                                   msg.velocity)
         except Rejected as exc:
             self.reject(exc, stamp_ns)
             return
-        self.compute_and_publish(sample, msg.header)
+        self.compute_and_publish(sample, msg.header, info)
 
-    def on_trajectory(self, msg: JointTrajectory):
+    def on_trajectory(self, msg: JointTrajectory, info):
         self._received_in_period += 1
         stamp_ns = stamp_to_ns(msg.header.stamp)
+        if not self.admit(info, stamp_ns):
+            return
         if len(msg.points) != 1:
             self.reject(Rejected('bad_point_count',
                                  f'expected exactly one point, got {len(msg.points)}'), stamp_ns)
@@ -156,25 +239,41 @@ class DynamicsNode(Node):
         except Rejected as exc:
             self.reject(exc, stamp_ns)
             return
-        self.compute_and_publish(sample, msg.header)
+        self.compute_and_publish(sample, msg.header, info)
 
     def reject(self, exc: Rejected, stamp_ns: int):
         self.rejected[exc.reason] += 1
         self.errors.error(exc.reason, f'rejected setpoint stamped {stamp_ns} ns: {exc}')
 
     # Output ----------------------------------------------------------------------------------
-    def compute_and_publish(self, sample, header):
-        parts = torque_split_one(self.robot, sample.q, sample.qd, sample.qdd)
-        total = parts[-1]
-        if not (abs(total[0]) < INF and abs(total[1]) < INF):
-            self.reject(Rejected('non_finite_result',
-                                 f'torque is not finite for q={sample.q} qd={sample.qd} '
-                                 f'qdd={sample.qdd}'), sample.stamp_ns)
+    def compute_and_publish(self, sample, header, info):
+        try:
+            check_limits(sample.qdd, self.max_acceleration, self.joint_names,
+                         'acceleration_limit', 'acceleration', 'rad/s^2')
+            parts = torque_split_one(self.robot, sample.q, sample.qd, sample.qdd)
+            total = parts[-1]
+            if not all(abs(v) < INF for v in total):
+                raise Rejected('non_finite_result', f'torque is not finite for q={sample.q} '
+                               f'qd={sample.qd} qdd={sample.qdd}')
+            check_limits(total, self.effort_limits, self.joint_names, 'effort_limit',
+                         'feedforward TOTAL', 'N m')
+        except Rejected as exc:
+            self.reject(exc, sample.stamp_ns)
             return
-        self.stream.accept(sample)
-        self.accepted += 1
         if sample.new_stream:
             self.streams_started += 1
+            self.integrity.new_stream()
+        else:
+            consecutive = info is None or (
+                info['publication_sequence_number'] == (self._last_sequence or -1) + 1)
+            missed = self.integrity.on_interval(
+                sample.stamp_ns - self.stream.last_stamp_ns, consecutive)
+            if missed:
+                self.errors.error('missed', f'stamp gap before {sample.stamp_ns} ns: about '
+                                  f'{missed} sample period(s) without a setpoint')
+        self.stream.accept(sample)
+        self._last_sequence = None if info is None else info['publication_sequence_number']
+        self.accepted += 1
         # TOTAL first (what a controller waits for), then the diagnostic parts; the messages
         # are built once and refilled, since publish() serializes them at once.
         for part in PUBLISH_ORDER:
@@ -198,15 +297,38 @@ class DynamicsNode(Node):
         self._received_in_period = 0
         self._period_start = now
         rejected = sum(self.rejected.values())
+        missed = self.integrity.missed
+        publishers = 0
+        if self.subscription is not None:
+            self.check_single_publisher()
+            publishers = self.subscription.get_publisher_count()
         status = DiagnosticStatus()
         status.name = f'{self.get_name()}: setpoint input'
         status.hardware_id = self.get_fully_qualified_name()
-        status.level = DiagnosticStatus.OK if rejected == 0 else DiagnosticStatus.WARN
-        status.message = (f'{self.accepted} accepted, {rejected} rejected, '
-                          f'{rate:.1f} msg/s on {self.input_topic}'
-                          + ('' if self.subscription else ' (waiting for subscribers)'))
+        text = (f'{self.accepted} accepted, {rejected} rejected, {missed} missed, '
+                f'{rate:.1f} msg/s on {self.input_topic}')
+        if self.subscription is None:
+            status.level = DiagnosticStatus.OK
+            text += ' (waiting for subscribers)'
+        elif self.publisher_conflict:
+            status.level = DiagnosticStatus.ERROR
+            text = (f'{publishers} publishers on {self.subscription.topic_name} '
+                    f'({", ".join(self.publisher_names())}): no feedforward published; '
+                    + text)
+        else:
+            status.level = (DiagnosticStatus.WARN if rejected or missed
+                            else DiagnosticStatus.OK)
+        if self.integrity.late_joins:
+            text += f'; joined {self.integrity.late_joins} stream(s) late'
+        status.message = text
         values = {'accepted': self.accepted, 'rejected': rejected,
-                  'streams_started': self.streams_started, 'input_rate_hz': f'{rate:.3f}'}
+                  'streams_started': self.streams_started, 'input_rate_hz': f'{rate:.3f}',
+                  'publishers': publishers, 'missed': missed,
+                  'missed.before_join': self.integrity.missed_before_join,
+                  'missed.sequence_gaps': self.integrity.missed_in_sequence,
+                  'missed.stamp_gaps': self.integrity.missed_in_stamps,
+                  'missed.middleware_reported': self.middleware_lost,
+                  'late_joins': self.integrity.late_joins}
         values.update({f'rejected.{reason}': n for reason, n in self.rejected.items()})
         status.values = [KeyValue(key=k, value=str(v)) for k, v in values.items()]
         array = DiagnosticArray()

@@ -78,8 +78,8 @@ class TrajectoryNode(Node):
                              'largest travel [rad/s]; 0: unused', 0.0, 1e3)
         self.rate = declare(self, 'rate', 100.0, 'publish rate [Hz]', 0.1, 10000.0)
         self.wait_for_subscribers = declare(
-            self, 'wait_for_subscribers', 0, 'start once joint_setpoints has this many '
-            'matched subscriptions', 0, 1000)
+            self, 'wait_for_subscribers', 1, 'start once joint_setpoints has this many '
+            'matched subscriptions (default 1: the dynamics node)', 0, 1000)
         self.wait_for_trajectory_subscribers = declare(
             self, 'wait_for_trajectory_subscribers', 0, 'start once joint_setpoint_trajectory '
             'has this many matched subscriptions', 0, 1000)
@@ -108,6 +108,11 @@ class TrajectoryNode(Node):
         self.get_logger().info(
             f'{case or "motion"}: {self.start} -> {self.goal} rad in {self.duration} s, '
             f'{self.last_index + 1} samples at {self.rate} Hz')
+        if self.wait_for_subscribers or self.wait_for_trajectory_subscribers:
+            self.get_logger().info(
+                f'waiting up to {self.subscriber_timeout} s for {self.wait_for_subscribers} '
+                f'subscriber(s) of joint_setpoints and {self.wait_for_trajectory_subscribers} '
+                'of joint_setpoint_trajectory')
 
     def offset_ns(self, index: int) -> int:
         """t_k in integer nanoseconds, exactly k / rate rounded to the nanosecond."""
@@ -135,6 +140,11 @@ class TrajectoryNode(Node):
                     self.done.set_result(False)
                 return
             self.start_ns = now.nanoseconds
+            if self.wait_for_subscribers or self.wait_for_trajectory_subscribers:
+                self.get_logger().info(
+                    f'{self.state_publisher.get_subscription_count()} subscriber(s) of '
+                    f'joint_setpoints and {self.trajectory_publisher.get_subscription_count()} '
+                    'of joint_setpoint_trajectory matched: starting the motion')
         elapsed_ns = now.nanoseconds - self.start_ns
         due = (elapsed_ns * self._rate_fraction.numerator
                // (1_000_000_000 * self._rate_fraction.denominator))

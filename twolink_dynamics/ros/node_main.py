@@ -9,7 +9,8 @@ from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
 from rclpy.signals import SignalHandlerOptions
 
-from .params import ParameterError
+from .parameter_sources import ParameterSourceError, requested_parameters, unknown_keys
+from .params import ParameterError, use_requested
 
 EXECUTORS = ('events', 'single_threaded')
 
@@ -24,13 +25,43 @@ def make_executor(kind: str):
     raise ParameterError(f"parameter 'executor' must be one of {EXECUTORS}, got {kind!r}")
 
 
-def _create(node_class):
+def _refuse(node_class, why):
+    print(f'[{node_class.NODE_NAME}] refused to start: {why}', file=sys.stderr)
+
+
+def _init(node_class, args, **kwargs) -> bool:
+    """
+    rclpy.init after reading the command line's parameter sources ourselves; False if refused.
+
+    A missing or malformed params file, or a ``-p`` without ``:=``, is one line here instead
+    of rcl's traceback; :func:`~.params.declare` then checks each value against them.
+    """
+    argv = sys.argv if args is None else args
+    try:
+        requested = requested_parameters(argv, node_class.NODE_NAME)
+    except ParameterSourceError as exc:
+        _refuse(node_class, exc)
+        return False
+    use_requested(requested)
+    try:
+        rclpy.init(args=args, **kwargs)
+    except (_rclpy.RCLError, RuntimeError) as exc:
+        _refuse(node_class, f'rcl cannot parse the command line: {str(exc).splitlines()[0]}')
+        return False
+    return True
+
+
+def _create(node_class, args):
     """Create the node and its executor; (None, None) after printing why it refused."""
     try:
         node = node_class()
     except ParameterError as exc:
-        print(f'[{node_class.NODE_NAME}] refused to start: {exc}', file=sys.stderr)
+        _refuse(node_class, exc)
         return None, None
+    requested = requested_parameters(sys.argv if args is None else args, node_class.NODE_NAME)
+    declared = set(node.get_parameters_by_prefix(''))
+    for line in unknown_keys(requested, node_class.NODE_NAME, declared):
+        node.get_logger().warning(line)
     executor = make_executor(node.executor_kind)
     executor.add_node(node)
     return node, executor
@@ -44,10 +75,11 @@ def run_node(node_class, args=None):
     ``node.close()``, if it exists, runs at the end whatever ended the spin (SIGINT and
     SIGTERM end it cleanly).
     """
-    rclpy.init(args=args)
+    if not _init(node_class, args):
+        return 2
     node = None
     try:
-        node, executor = _create(node_class)
+        node, executor = _create(node_class, args)
         if node is None:
             return 2
         done = getattr(node, 'done', None)
@@ -84,13 +116,14 @@ def run_draining_node(node_class, args=None, quiet_period=0.3):
     yet are processed before ``node.close()``: the executor spins until ``node.activity()``
     stops changing for ``quiet_period`` seconds (at most 5 s).
     """
-    rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
+    if not _init(node_class, args, signal_handler_options=SignalHandlerOptions.NO):
+        return 2
     stop = []
     previous = {sig: signal.signal(sig, lambda signum, _frame: stop.append(signum))
                 for sig in (signal.SIGINT, signal.SIGTERM)}
     node = None
     try:
-        node, executor = _create(node_class)
+        node, executor = _create(node_class, args)
         if node is None:
             return 2
         while not stop and node.exit_code == 0:

@@ -1,19 +1,49 @@
 """Declaring validated ROS 2 parameters and turning them into model objects."""
 
 import math
+from typing import Optional
 
 from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor
 from rclpy.exceptions import (InvalidParameterTypeException, InvalidParameterValueException,
                               ParameterUninitializedException)
+from rclpy.parameter import Parameter
 
+from .parameter_sources import RequestedParameters, same_value, value_kind
 from ..model.robot_params import PARAMETER_DOCS, RobotParams, RobotParamsError
 
 #: Default values of the robot parameters (config/paper_robot.yaml, an assumption).
 ROBOT_DEFAULTS = RobotParams().as_dict()
 
+#: What the command line of this process asks for (set by ros/node_main before the node).
+_requested: Optional[RequestedParameters] = None
+
 
 class ParameterError(ValueError):
     """A node parameter has a wrong type or value; the message names the parameter."""
+
+
+def use_requested(requested: Optional[RequestedParameters]):
+    """Make :func:`declare` check each value against what the command line asked for."""
+    global _requested
+    _requested = requested
+
+
+def _check_requested(node, name, value):
+    """Refuse a value the command line asked for that rcl dropped or typed differently."""
+    requested = _requested.values.get(name) if _requested is not None else None
+    if requested is None:
+        return
+    if isinstance(requested.value, list) and not requested.value:
+        raise ParameterError(f'parameter {name!r} is an empty list in {requested.source}; '
+                             'give at least one value')
+    declared = Parameter.Type(node.describe_parameter(name).type).name.lower()
+    given = value_kind(requested.value) or type(requested.value).__name__
+    if given != declared:
+        raise ParameterError(f'parameter {name!r} must be a {declared}, but '
+                             f'{requested.source} gives {requested.value!r} (a {given})')
+    if not same_value(value, requested.value):
+        raise ParameterError(f'parameter {name!r}: {requested.source} gives '
+                             f'{requested.value!r}, but the node received {value!r}')
 
 
 def declare(node, name, default, description, low=None, high=None, read_only=True):
@@ -40,7 +70,10 @@ def declare(node, name, default, description, low=None, high=None, read_only=Tru
     try:
         value = node.get_parameter(name).value
     except ParameterUninitializedException:
-        return None
+        value = None
+    _check_requested(node, name, value)
+    if value is None and isinstance(default, (list, tuple)):
+        raise ParameterError(f'parameter {name!r} is an empty list; give at least one value')
     if isinstance(value, float) and not math.isfinite(value):
         raise ParameterError(f'parameter {name!r} must be finite, got {value!r}')
     return value
@@ -101,3 +134,17 @@ def declare_joint_pair(node, name, description, low=0.0, default=(0.0, 0.0)):
         raise ParameterError(f'parameter {name!r} needs two finite values >= {low} '
                              f'(joint 1, joint 2), got {values}')
     return values
+
+
+def declare_joint_limits(node, name, joint_names, description):
+    """
+    Declare a per-joint limit: one value for every joint or one per joint, each > 0 (inf ok).
+
+    Returns a list with one limit per joint of ``joint_names``.
+    """
+    values = [float(v) for v in declare(node, name, [math.inf], description)]
+    n = len(joint_names)
+    if len(values) not in (1, n) or not all(v > 0.0 for v in values):
+        raise ParameterError(f'parameter {name!r} needs one value > 0 for every joint or one '
+                             f'per joint of {list(joint_names)} (.inf: no limit), got {values}')
+    return values * n if len(values) == 1 else values

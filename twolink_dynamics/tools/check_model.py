@@ -12,14 +12,14 @@ J2).  Exit status: 0 every link is a valid body, 1 some link is not, 2 usage or 
 import sys
 
 import numpy as np
-import yaml
 
 from .cli import OneLineErrorParser
 from ..model.inertia_audit import (
     audit_matrices, audit_robot, load_pseudo_inertia_file, paper_j1, robot_bodies,
     torque_equivalence,
 )
-from ..model.robot_params import PARAMETER_DOCS, RobotParams, RobotParamsError
+from ..model.robot_params import (PARAMETER_DOCS, read_robot_values, RobotParams,
+                                  RobotParamsError)
 
 PROG = 'check_model'
 
@@ -29,35 +29,8 @@ def _matrix_text(matrix, indent='    '):
                      for row in np.asarray(matrix))
 
 
-def _read_robot_values(path):
-    """Return the robot parameters of a params file as a raw mapping (not validated)."""
-    try:
-        with open(path, 'r', encoding='utf-8') as stream:
-            document = yaml.safe_load(stream)
-    except OSError as exc:
-        raise RobotParamsError(f'cannot read robot parameter file {path!r}: '
-                               f'{exc.strerror or exc}') from None
-    except yaml.YAMLError as exc:
-        raise RobotParamsError(f'robot parameter file {path!r} is not valid YAML: '
-                               f'{str(exc).splitlines()[0]}') from None
-    section = document
-    if isinstance(document, dict):
-        for key in ('dynamics_node', '/**'):
-            entry = document.get(key)
-            if isinstance(entry, dict) and isinstance(entry.get('ros__parameters'), dict):
-                section = entry['ros__parameters']
-                break
-    if not isinstance(section, dict):
-        raise RobotParamsError(f'robot parameter file {path!r}: expected a mapping')
-    values = {k: v for k, v in section.items() if k in PARAMETER_DOCS}
-    if not values:
-        raise RobotParamsError(f'robot parameter file {path!r} holds none of '
-                               f'{sorted(PARAMETER_DOCS)}')
-    return values
-
-
 def _check_robot(path):
-    values = _read_robot_values(path)
+    values = read_robot_values(path)
     result = audit_robot(values)
     print(f'robot parameter file: {path}')
     for name in PARAMETER_DOCS:
