@@ -119,3 +119,24 @@ def test_check_model_cli(tmp_path, capsys):
     with pytest.raises(SystemExit) as exc:
         main([robot_file(), '--pseudo-inertia', PAPER_FILE])
     assert exc.value.code == 2
+
+
+def test_check_model_audits_every_link_of_a_real_urdf(capsys):
+    from urdf_references import robot_path
+    assert main([robot_path('ur_description/urdf/ur5_robot.urdf')]) == 0
+    out = capsys.readouterr().out
+    assert "link 'ee_link': no mass, a frame" in out and 'result: VALID' in out
+
+
+def test_check_model_names_the_impossible_link_of_a_urdf(tmp_path, capsys):
+    urdf = tmp_path / 'bad.urdf'
+    urdf.write_text(
+        '<robot name="bad"><link name="base"/>'
+        '<link name="arm"><inertial><mass value="1.0"/><origin xyz="0 0 0"/>'
+        '<inertia ixx="0.01" iyy="0.01" izz="0.5" ixy="0" ixz="0" iyz="0"/></inertial></link>'
+        '<joint name="j" type="revolute"><parent link="base"/><child link="arm"/>'
+        '<axis xyz="0 0 1"/><limit lower="-1" upper="1" effort="1" velocity="1"/></joint>'
+        '</robot>')
+    assert main([str(urdf)]) == 1
+    out = capsys.readouterr().out
+    assert "link 'arm'" in out and 'result: INVALID' in out

@@ -10,9 +10,10 @@ PACKAGE_PARAMETERS = {
         'wait_for_subscribers', 'wait_for_trajectory_subscribers'),
     'dynamics_node': (
         'a2', 'allow_nonphysical_inertia', 'd1', 'diagnostics_period', 'effort_command_topic',
-        'effort_limits', 'error_log_period', 'executor', 'g', 'input', 'joint_names',
-        'link1_axial_inertia', 'm1', 'm2', 'max_acceleration', 'max_gap', 'payload_mass',
-        'payload_offset_x', 'payload_offset_y', 'trajectory_output_topic',
+        'effort_limits', 'error_log_period', 'executor', 'g', 'gravity', 'input', 'joint_names',
+        'link1_axial_inertia', 'locked_positions', 'm1', 'm2', 'max_acceleration', 'max_gap',
+        'payload_mass', 'payload_offset_x', 'payload_offset_y', 'robot_description',
+        'robot_description_file', 'robot_description_topic', 'trajectory_output_topic',
         'wait_for_part_subscribers', 'wait_for_subscribers'),
     'effort_controller': (
         'command_array_topic', 'command_topic', 'error_log_period', 'executor',
@@ -30,8 +31,8 @@ PACKAGE_PARAMETERS = {
         'bag', 'clock', 'executor', 'loop', 'rate', 'start_offset', 'subscriber_timeout',
         'topics', 'wait_for_subscribers'),
     'bag_recorder': (
-        'discovery_period', 'executor', 'flush_period', 'output', 'overwrite', 'storage',
-        'topics'),
+        'discovery_period', 'executor', 'expected_samples', 'flush_period', 'output',
+        'overwrite', 'storage', 'topics'),
 }
 #: Parameters rclpy declares on every node.
 RCLPY_PARAMETERS = ('use_sim_time', 'start_type_description_service')

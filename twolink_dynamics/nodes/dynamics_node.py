@@ -8,16 +8,16 @@ from rclpy.clock import Clock, ClockType
 from rclpy.event_handler import SubscriptionEventCallbacks
 from rclpy.node import Node
 from sensor_msgs.msg import JointState
-from std_msgs.msg import Float64MultiArray
+from std_msgs.msg import Float64MultiArray, String
 from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
 
 from ..model.input_integrity import InputIntegrity
 from ..model.setpoint_stream import check_limits, REJECT_REASONS, Rejected, SetpointStream
-from ..model.torque_split import PARTS, torque_split_one
+from ..model.torque_split import PARTS
 from ..ros.node_main import EXECUTORS, run_node
-from ..ros.params import (declare, declare_joint_limits, declare_joint_names,
-                          declare_robot_params, ParameterError)
+from ..ros.params import declare, declare_joint_limits, joint_limits, ParameterError
 from ..ros.qos import DIAGNOSTICS_QOS, STREAM_QOS
+from ..ros.robot_model import declare_robot_choice, ROBOT_DESCRIPTION_QOS, urdf_model
 from ..ros.stamps import stamp_to_ns
 from ..ros.throttled_log import ThrottledLog
 
@@ -34,21 +34,21 @@ PART_INDEX = {part: i for i, part in enumerate(PARTS)}
 
 
 class DynamicsNode(Node):
-    """Computes (2.39)/(2.40) for every setpoint and publishes TOTAL and the four parts."""
+    """Splits the torque of every setpoint by effect (the robot model) and publishes it."""
 
     NODE_NAME = 'dynamics_node'
 
     def __init__(self):
         super().__init__(self.NODE_NAME)
-        self.joint_names = declare_joint_names(self)
-        self.robot = declare_robot_params(self, audit=True)
+        self.robot_choice = declare_robot_choice(self)
         self.input = declare(self, 'input', 'joint_states',
                              f'which setpoint topic to use: one of {INPUTS}')
         if self.input not in INPUTS:
             raise ParameterError(f"parameter 'input' must be one of {INPUTS}, got "
                                  f'{self.input!r}')
-        max_gap = declare(self, 'max_gap', 0.5,
-                          'a stamp gap longer than this [s] starts a new stream', 1e-6, 1e6)
+        self.max_gap = declare(self, 'max_gap', 0.5,
+                               'a stamp gap longer than this [s] starts a new stream', 1e-6,
+                               1e6)
         self.command_topic = declare(
             self, 'effort_command_topic', '',
             'if set, also publish TOTAL as std_msgs/Float64MultiArray in joint order here')
@@ -70,14 +70,15 @@ class DynamicsNode(Node):
             self, 'wait_for_part_subscribers', 0, 'and once each of the four part topics has '
             'this many', 0, 1000)
 
-        self.max_acceleration = declare_joint_limits(
-            self, 'max_acceleration', self.joint_names, 'reject a setpoint whose |acceleration| '
-            'is over this [rad/s^2]: one value for all joints or one per joint')
-        self.effort_limits = declare_joint_limits(
-            self, 'effort_limits', self.joint_names, 'reject a setpoint whose |TOTAL| is over '
-            'this [N m]: one value for all joints or one per joint')
+        self._max_acceleration = declare_joint_limits(
+            self, 'max_acceleration', 'reject a setpoint whose |acceleration| is over this '
+            '[rad/s^2 or m/s^2]: one value for all joints or one per joint')
+        self._effort_limits = declare_joint_limits(
+            self, 'effort_limits', 'reject a setpoint whose |TOTAL| is over this [N m or N]: '
+            'one value for all joints or one per joint')
 
-        self.stream = SetpointStream(self.joint_names, max_gap)
+        self.model = None
+        self.description_error = ''
         self.integrity = InputIntegrity()
         self.middleware_lost = 0
         self.publisher_conflict = False
@@ -91,7 +92,6 @@ class DynamicsNode(Node):
 
         self.publishers_by_part = {part: self.create_publisher(JointState, topic, STREAM_QOS)
                                    for part, topic in PART_TOPICS.items()}
-        self._outputs = {part: JointState(name=self.joint_names) for part in PARTS}
         self.command_publisher = (
             self.create_publisher(Float64MultiArray, self.command_topic, STREAM_QOS)
             if self.command_topic else None)
@@ -104,6 +104,49 @@ class DynamicsNode(Node):
                             else 'joint_setpoint_trajectory')
         self.subscription = None
         self.diagnostics_timer = self.create_timer(period, self.publish_diagnostics)
+        self.description_subscription = None
+        if self.robot_choice.model is not None:
+            self.use_model(self.robot_choice.model)
+            self.start_input()
+        else:
+            self.description_subscription = self.create_subscription(
+                String, self.robot_choice.description_topic, self.on_robot_description,
+                ROBOT_DESCRIPTION_QOS)
+            self.get_logger().info(
+                f'waiting for the URDF on {self.description_subscription.topic_name}')
+
+    def use_model(self, model):
+        """Compute with ``model`` from now on (its joints name every output)."""
+        self.joint_names = list(model.joint_names)
+        self.max_acceleration = joint_limits('max_acceleration', self._max_acceleration,
+                                             self.joint_names)
+        self.effort_limits = joint_limits('effort_limits', self._effort_limits,
+                                          self.joint_names)
+        self.model = model
+        self.stream = SetpointStream(self.joint_names, self.max_gap)
+        self._outputs = {part: JointState(name=self.joint_names) for part in PARTS}
+
+    def on_robot_description(self, msg: String):
+        """Build the model from the first usable URDF on the topic, then open the input."""
+        if self.model is not None:
+            if msg.data != getattr(self, '_description_text', None):
+                self.get_logger().warning(
+                    'a new robot_description arrived; it is not used: restart the node to '
+                    'compute with it')
+            return
+        try:
+            model = urdf_model(self, self.robot_choice, text=msg.data)
+            self.use_model(model)
+        except ParameterError as exc:
+            self.description_error = str(exc)
+            self.get_logger().error(f'[robot_description] {exc}')
+            return
+        self._description_text = msg.data
+        self.description_error = ''
+        self.start_input()
+
+    def start_input(self):
+        """Subscribe to the input now, or once the outputs have their subscribers."""
         if self.wait_for_subscribers or self.wait_for_part_subscribers:
             # A steady clock, so the gate also opens before /clock runs under use_sim_time.
             self._gate_timer = self.create_timer(
@@ -147,7 +190,7 @@ class DynamicsNode(Node):
             event_callbacks=SubscriptionEventCallbacks(message_lost=self.on_message_lost))
         self.get_logger().info(
             f'computing feedforward for joints {self.joint_names} from '
-            f'{self.subscription.topic_name} with {self.robot}')
+            f'{self.subscription.topic_name} with {self.model.describe()}')
 
     # Input -----------------------------------------------------------------------------------
     def publisher_names(self):
@@ -199,7 +242,8 @@ class DynamicsNode(Node):
             self.get_logger().warning(
                 f'[joined_late] the stream on {self.subscription.topic_name} began before '
                 f'this node received it: its first {event.missed} sample(s) were missed '
-                f'(first sequence number {sequence})')
+                f'(first sequence number {sequence}; the node joined late, or they were '
+                'dropped from the head of its queue)')
         elif event.missed:
             self.errors.error('missed', f'{event.missed} setpoint(s) before the one stamped '
                               f'{stamp_ns} ns never arrived (sequence {sequence})')
@@ -250,7 +294,7 @@ class DynamicsNode(Node):
         try:
             check_limits(sample.qdd, self.max_acceleration, self.joint_names,
                          'acceleration_limit', 'acceleration', 'rad/s^2')
-            parts = torque_split_one(self.robot, sample.q, sample.qd, sample.qdd)
+            parts = self.model.split_one(sample.q, sample.qd, sample.qdd)
             total = parts[-1]
             if not all(abs(v) < INF for v in total):
                 raise Rejected('non_finite_result', f'torque is not finite for q={sample.q} '
@@ -307,7 +351,12 @@ class DynamicsNode(Node):
         status.hardware_id = self.get_fully_qualified_name()
         text = (f'{self.accepted} accepted, {rejected} rejected, {missed} missed, '
                 f'{rate:.1f} msg/s on {self.input_topic}')
-        if self.subscription is None:
+        if self.model is None:
+            status.level = (DiagnosticStatus.ERROR if self.description_error
+                            else DiagnosticStatus.OK)
+            text = (f'waiting for the URDF on {self.description_subscription.topic_name}'
+                    + (f': {self.description_error}' if self.description_error else ''))
+        elif self.subscription is None:
             status.level = DiagnosticStatus.OK
             text += ' (waiting for subscribers)'
         elif self.publisher_conflict:
@@ -316,7 +365,7 @@ class DynamicsNode(Node):
                     f'({", ".join(self.publisher_names())}): no feedforward published; '
                     + text)
         else:
-            status.level = (DiagnosticStatus.WARN if rejected or missed
+            status.level = (DiagnosticStatus.WARN if rejected or missed or self.middleware_lost
                             else DiagnosticStatus.OK)
         if self.integrity.late_joins:
             text += f'; joined {self.integrity.late_joins} stream(s) late'

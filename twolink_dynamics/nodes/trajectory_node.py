@@ -19,8 +19,8 @@ from ..ros.qos import STREAM_QOS
 from ..ros.stamps import ns_to_time
 
 
-def resolve_motion(case, start, goal, duration, average_speed, peak_speed):
-    """Start [rad], goal [rad] and T [s] from a paper case and/or explicit parameters."""
+def resolve_motion(case, start, goal, duration, average_speed, peak_speed, n=2):
+    """Start, goal ([rad] or [m], n joints) and T [s] from a paper case and/or parameters."""
     if case:
         if case not in PAPER_CASES:
             raise ParameterError(f"parameter 'case' is {case!r}; known paper cases: "
@@ -32,9 +32,9 @@ def resolve_motion(case, start, goal, duration, average_speed, peak_speed):
         raise ParameterError("set parameter 'case' (a paper case) or both "
                              "'start_positions' and 'goal_positions' [rad]")
     start, goal = list(start), list(goal)
-    if len(start) != 2 or len(goal) != 2:
-        raise ParameterError("parameters 'start_positions' and 'goal_positions' need two "
-                             f'values each [rad], got {start} and {goal}')
+    if len(start) != n or len(goal) != n:
+        raise ParameterError("parameters 'start_positions' and 'goal_positions' need one "
+                             f'value per joint ({n}), got {start} and {goal}')
     if not all(math.isfinite(v) for v in start + goal):
         raise ParameterError(f'start/goal positions must be finite, got {start} and {goal}')
     speeds = [s for s in (average_speed, peak_speed) if s > 0.0]
@@ -63,13 +63,16 @@ class TrajectoryNode(Node):
 
     def __init__(self):
         super().__init__(self.NODE_NAME)
-        self.joint_names = declare_joint_names(self)
+        self.joint_names = declare_joint_names(self, count=None)
         case = declare(self, 'case', '', 'paper case to run (fig05 ... fig36); explicit '
                        'start_positions, goal_positions and duration override its values')
+        if case and len(self.joint_names) != 2:
+            raise ParameterError(f"parameter 'case' is a motion of the paper's two joints, "
+                                 f'but joint_names has {len(self.joint_names)}')
         start = declare(self, 'start_positions', Parameter.Type.DOUBLE_ARRAY,
-                        'start angles of joint 1 and joint 2 [rad]')
+                        'start position of each joint [rad or m]')
         goal = declare(self, 'goal_positions', Parameter.Type.DOUBLE_ARRAY,
-                       'goal angles of joint 1 and joint 2 [rad]')
+                       'goal position of each joint [rad or m]')
         duration = declare(self, 'duration', 0.0, 'motion duration T [s]; 0: from a speed '
                            'or the case', 0.0, 1e6)
         average_speed = declare(self, 'average_speed', 0.0, 'average speed of the joint with '
@@ -92,7 +95,7 @@ class TrajectoryNode(Node):
                                      f'executor to spin with: one of {EXECUTORS}')
         self.case = case
         self.start, self.goal, self.duration = resolve_motion(
-            case, start, goal, duration, average_speed, peak_speed)
+            case, start, goal, duration, average_speed, peak_speed, len(self.joint_names))
         self.last_index = sample_count(self.duration, self.rate)
         self._rate_fraction = Fraction(self.rate).limit_denominator(1_000_000)
 

@@ -79,21 +79,23 @@ def declare(node, name, default, description, low=None, high=None, read_only=Tru
     return value
 
 
-def declare_robot_params(node, audit=False) -> RobotParams:
+def declare_robot_params(node, audit=False, allow=None) -> RobotParams:
     """
     Declare the robot parameters (m1, m2, d1, a2, g, link-1 inertia, payload); validate them.
 
     With ``audit``, the physical-consistency check of model/inertia_audit.py runs first and
-    refuses impossible bodies, unless ``allow_nonphysical_inertia`` is true (then it warns).
+    refuses impossible bodies, unless ``allow`` (by default the parameter
+    ``allow_nonphysical_inertia``) is true (then it warns).
     """
     values = {}
     for name, doc in PARAMETER_DOCS.items():
         values[name] = declare(node, name, ROBOT_DEFAULTS[name], doc, -1e9, 1e9)
     if audit:
         from ..model.inertia_audit import audit_robot
-        allow = declare(node, 'allow_nonphysical_inertia', False,
-                        'accept robot parameters the inertia audit finds physically '
-                        'impossible (with a warning)')
+        if allow is None:
+            allow = declare(node, 'allow_nonphysical_inertia', False,
+                            'accept robot parameters the inertia audit finds physically '
+                            'impossible (with a warning)')
         result = audit_robot(values)
         if not result.ok:
             suspects = [n for n in ('m1', 'm2', 'd1', 'a2') if not values[n] > 0.0] + [
@@ -116,14 +118,15 @@ def declare_robot_params(node, audit=False) -> RobotParams:
         raise ParameterError(str(exc)) from None
 
 
-def declare_joint_names(node, default=('joint1', 'joint2')):
-    """Declare ``joint_names`` (two distinct non-empty names) and return them as a list."""
-    names = declare(node, 'joint_names', list(default),
-                    'names of joint 1 (vertical axis) and joint 2 (horizontal axis)')
-    names = list(names)
-    if len(names) != 2 or len(set(names)) != 2 or not all(names):
+def declare_joint_names(node, default=('joint1', 'joint2'), count=2):
+    """Declare ``joint_names`` (distinct non-empty names, ``count`` of them unless None)."""
+    names = list(declare(node, 'joint_names', list(default),
+                         'names of the joints, in the order of every joint array'))
+    if (count is not None and len(names) != count) or len(set(names)) != len(names) \
+            or not all(names):
+        wanted = f'{count} distinct' if count is not None else 'distinct'
         raise ParameterError(
-            f"parameter 'joint_names' must hold two distinct non-empty names, got {names}")
+            f"parameter 'joint_names' must hold {wanted} non-empty names, got {names}")
     return names
 
 
@@ -136,15 +139,15 @@ def declare_joint_pair(node, name, description, low=0.0, default=(0.0, 0.0)):
     return values
 
 
-def declare_joint_limits(node, name, joint_names, description):
-    """
-    Declare a per-joint limit: one value for every joint or one per joint, each > 0 (inf ok).
+def declare_joint_limits(node, name, description):
+    """Declare a per-joint limit (one value for every joint or one per joint; .inf: none)."""
+    return [float(v) for v in declare(node, name, [math.inf], description)]
 
-    Returns a list with one limit per joint of ``joint_names``.
-    """
-    values = [float(v) for v in declare(node, name, [math.inf], description)]
+
+def joint_limits(name, values, joint_names):
+    """One limit > 0 per joint of ``joint_names`` from a declared limit's values."""
     n = len(joint_names)
     if len(values) not in (1, n) or not all(v > 0.0 for v in values):
         raise ParameterError(f'parameter {name!r} needs one value > 0 for every joint or one '
                              f'per joint of {list(joint_names)} (.inf: no limit), got {values}')
-    return values * n if len(values) == 1 else values
+    return list(values) * n if len(values) == 1 else list(values)

@@ -5,10 +5,12 @@ Audit inertial parameters for physical consistency (no ROS needed).
 config/paper_robot.yaml) implies and shows that the generic Lagrangian of those bodies gives
 the torques of (2.39)/(2.40).  ``check_model --pseudo-inertia FILE`` checks explicit 4x4
 pseudo-inertia matrices (e.g. config/paper_pseudo_inertia.yaml, the paper's printed J1 and
-J2).  Exit status: 0 every link is a valid body, 1 some link is not, 2 usage or file error
-(one line on stderr).
+J2).  ``check_model ROBOT.urdf`` checks every link of a URDF (positive mass, positive
+definite pseudo-inertia); links without mass are frames, not errors.  Exit status: 0 every
+link is a valid body, 1 some link is not, 2 usage or file error (one line on stderr).
 """
 
+import os
 import sys
 
 import numpy as np
@@ -20,6 +22,7 @@ from ..model.inertia_audit import (
 )
 from ..model.robot_params import (PARAMETER_DOCS, read_robot_values, RobotParams,
                                   RobotParamsError)
+from ..model.urdf_audit import audit_urdf
 
 PROG = 'check_model'
 
@@ -29,7 +32,31 @@ def _matrix_text(matrix, indent='    '):
                      for row in np.asarray(matrix))
 
 
+def _check_urdf(path):
+    """Audit every link of a URDF; frames (no mass) are not errors."""
+    if not os.path.isfile(path):
+        raise ValueError(f'cannot read URDF file {path!r}: no such file')
+    result = audit_urdf(path)
+    print(f'URDF: {path}')
+    for note in result.notes:
+        print(f'  {note}')
+    for link in result.links:
+        print(f'{link.name}: pseudo-inertia matrix')
+        print(_matrix_text(link.matrix))
+        print(f'  -> {"valid body" if link.ok else "NOT a valid body"}')
+    if not result.ok:
+        print('findings:')
+        for finding in result.findings:
+            print(f'  - {finding}')
+        print('result: INVALID')
+        return 1
+    print('result: VALID')
+    return 0
+
+
 def _check_robot(path):
+    if path.lower().endswith('.urdf'):
+        return _check_urdf(path)
     values = read_robot_values(path)
     result = audit_robot(values)
     print(f'robot parameter file: {path}')
@@ -88,13 +115,13 @@ def _check_matrices(path):
 def main(argv=None):
     """Run the command line; return the exit status."""
     parser = OneLineErrorParser(prog=PROG, description=__doc__.split('\n\n')[0])
-    parser.add_argument('robot', nargs='?', metavar='ROBOT_YAML',
-                        help='robot parameter file (ROS 2 params file)')
+    parser.add_argument('robot', nargs='?', metavar='ROBOT',
+                        help='robot parameter file (ROS 2 params file) or URDF (*.urdf)')
     parser.add_argument('--pseudo-inertia', metavar='FILE',
                         help='YAML file of 4x4 pseudo-inertia matrices (links: NAME: matrix:)')
     args = parser.parse_args(argv)
     if (args.robot is None) == (args.pseudo_inertia is None):
-        parser.error('give either ROBOT_YAML or --pseudo-inertia FILE (exactly one)')
+        parser.error('give either ROBOT or --pseudo-inertia FILE (exactly one)')
     try:
         if args.pseudo_inertia is not None:
             return _check_matrices(args.pseudo_inertia)
