@@ -32,12 +32,10 @@ def _matrix_text(matrix, indent='    '):
                      for row in np.asarray(matrix))
 
 
-def _check_urdf(path):
-    """Audit every link of a URDF; frames (no mass) are not errors."""
-    if not os.path.isfile(path):
-        raise ValueError(f'cannot read URDF file {path!r}: no such file')
-    result = audit_urdf(path)
-    print(f'URDF: {path}')
+def _print_audit(result, notes_heading=None) -> bool:
+    """Print the notes, each link's pseudo-inertia and the findings; return result.ok."""
+    if notes_heading:
+        print(notes_heading)
     for note in result.notes:
         print(f'  {note}')
     for link in result.links:
@@ -49,6 +47,15 @@ def _check_urdf(path):
         for finding in result.findings:
             print(f'  - {finding}')
         print('result: INVALID')
+    return result.ok
+
+
+def _check_urdf(path):
+    """Audit every link of a URDF; frames (no mass) are not errors."""
+    if not os.path.isfile(path):
+        raise ValueError(f'cannot read URDF file {path!r}: no such file')
+    print(f'URDF: {path}')
+    if not _print_audit(audit_urdf(path)):
         return 1
     print('result: VALID')
     return 0
@@ -58,23 +65,11 @@ def _check_robot(path):
     if path.lower().endswith('.urdf'):
         return _check_urdf(path)
     values = read_robot_values(path)
-    result = audit_robot(values)
     print(f'robot parameter file: {path}')
     for name in PARAMETER_DOCS:
         if name in values:
             print(f'  {name} = {values[name]!r}  ({PARAMETER_DOCS[name]})')
-    print('bodies assumed:')
-    for note in result.notes:
-        print(f'  {note}')
-    for link in result.links:
-        print(f'{link.name}: pseudo-inertia matrix')
-        print(_matrix_text(link.matrix))
-        print(f'  -> {"valid body" if link.ok else "NOT a valid body"}')
-    if not result.ok:
-        print('findings:')
-        for finding in result.findings:
-            print(f'  - {finding}')
-        print('result: INVALID')
+    if not _print_audit(audit_robot(values), 'bodies assumed:'):
         return 1
     params = RobotParams(**values)
     j1, _ = robot_bodies(params)
