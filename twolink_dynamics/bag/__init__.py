@@ -15,12 +15,14 @@ Reading::
     for topic, msgtype, stamp_ns, msg in read_messages('runs/fig05'):
         ...
 
-After a crash: ``repair_bag(path)``; to check a replay: ``compare_bags(a, b)``.  The
+After a crash: ``repair_bag(path)``; to check a replay: ``compare_bags(a, b)``; whether a
+recording holds the whole run: ``completeness(custom_data)`` / ``partial_line``.  The
 command line front end is ``twolink_dynamics.tools.bag_tools``.  No module of this package
 imports rclpy.
 """
 
 from .compare import compare_bags, exceeds, format_comparison
+from .completeness import completeness, partial_line
 from .reader import bag_summary, BagMessage, BagReader, BagTopic, open_bag, read_messages
 from .repair import repair_bag, RepairReport
 from .typestore import (
@@ -39,6 +41,7 @@ __all__ = [
     'RepairReport',
     'bag_summary',
     'compare_bags',
+    'completeness',
     'decode_cdr',
     'encode_cdr',
     'exceeds',
@@ -48,6 +51,7 @@ __all__ = [
     'message_class',
     'message_definition',
     'open_bag',
+    'partial_line',
     'qos_profiles_yaml',
     'read_messages',
     'repair_bag',

@@ -3,6 +3,14 @@ bag_recorder: records topics to a rosbag2 bag (MCAP or sqlite3), as ``ros2 bag r
 
 Every message is kept as the serialized bytes received (no decode), stamped with the
 node's clock at reception. The run's parameters (robot, case) go into the bag's metadata.
+
+Partial bags (docs/reliability.md): the bag's ``custom_data`` says
+``twolink_dynamics.complete: "false"`` from the moment it is opened (so a recorder that is
+killed leaves a bag that says so), and :meth:`BagRecorder.close` writes the verdict.  With
+``expected_samples`` > 0 (``run_case`` passes N + 1) the bag is complete only when every
+recorded topic except ``/diagnostics`` holds exactly that many messages; fewer means the
+recording was cut short, more that a second publisher was on the graph.  Without it the
+recorder cannot tell and writes ``"unknown"``.
 """
 
 import json
@@ -10,6 +18,7 @@ import json
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
+from ..bag.completeness import incomplete_marks, verdict_marks
 from ..bag.typestore import BagError
 from ..bag.writer import BagWriter
 from ..ros.message_types import message_class, qos_to_yaml
@@ -23,7 +32,10 @@ DEFAULT_TOPICS = [
     'feedforward_effort/grv', '/diagnostics',
 ]
 OWN_PARAMETERS = {'topics', 'output', 'storage', 'overwrite', 'flush_period', 'executor',
-                  'use_sim_time', 'discovery_period', 'start_type_description_service'}
+                  'use_sim_time', 'discovery_period', 'start_type_description_service',
+                  'expected_samples'}
+#: Topics that ``expected_samples`` does not apply to (their count depends on timing).
+UNCOUNTED_TOPICS = {'/diagnostics'}
 
 
 class BagRecorder(Node):
@@ -32,17 +44,28 @@ class BagRecorder(Node):
     NODE_NAME = 'bag_recorder'
 
     def __init__(self):
-        super().__init__(self.NODE_NAME, allow_undeclared_parameters=True,
-                         automatically_declare_parameters_from_overrides=True)
-        self.topic_names = [self.resolve_topic_name(t) for t in self._own(
-            'topics', DEFAULT_TOPICS, 'topics to record (types are discovered)')]
-        output = self._own('output', '', 'bag directory to write (required)')
-        storage = self._own('storage', 'mcap', 'mcap (default, as Jazzy) or sqlite3')
-        overwrite = self._own('overwrite', False, 'replace a bag already at output')
-        flush_period = self._own('flush_period', 0.5, 'write to disk at least this often [s]')
-        discovery = self._own('discovery_period', 0.1, 'look for new topics this often [s]')
-        self.executor_kind = self._own('executor', 'single_threaded',
-                                       f'executor to spin with: one of {EXECUTORS}')
+        # No automatically_declare_parameters_from_overrides: rclpy's Node() raises a
+        # ValueError naming no parameter for an empty list (topics:=[]), before any check of
+        # ours could run. The other parameters (robot, case) are declared below as given.
+        super().__init__(self.NODE_NAME, allow_undeclared_parameters=True)
+        topics = declare(self, 'topics', DEFAULT_TOPICS, 'topics to record (types are '
+                         'discovered)')
+        if not topics:
+            raise ParameterError("parameter 'topics' is empty; name at least one topic to "
+                                 'record')
+        self.topic_names = [self.resolve_topic_name(t) for t in topics]
+        output = declare(self, 'output', '', 'bag directory to write (required)')
+        storage = declare(self, 'storage', 'mcap', 'mcap (default, as Jazzy) or sqlite3')
+        overwrite = declare(self, 'overwrite', False, 'replace a bag already at output')
+        flush_period = declare(self, 'flush_period', 0.5, 'write to disk at least this '
+                               'often [s]')
+        discovery = declare(self, 'discovery_period', 0.1, 'look for new topics this often [s]')
+        self.expected_samples = declare(
+            self, 'expected_samples', 0, 'messages every recorded topic except /diagnostics '
+            'must hold for the bag to be marked complete (0: unknown)', 0, 2**31 - 1)
+        self.executor_kind = declare(self, 'executor', 'single_threaded',
+                                     f'executor to spin with: one of {EXECUTORS}')
+        self.passed_through = self._declare_passed_through()
         if not output:
             raise ParameterError("parameter 'output' (the bag directory) must be set")
         if storage not in ('mcap', 'sqlite3'):
@@ -52,7 +75,8 @@ class BagRecorder(Node):
                                  f'{flush_period!r}')
         try:
             self.writer = BagWriter(output, storage=storage, overwrite=overwrite,
-                                    custom_data=self.run_parameters(),
+                                    custom_data={**self.run_parameters(),
+                                                 **incomplete_marks()},
                                     flush_interval=flush_period)
         except BagError as exc:
             raise ParameterError(str(exc)) from None
@@ -66,25 +90,51 @@ class BagRecorder(Node):
         self.get_logger().info(f'recording {self.topic_names} to {output} ({storage})')
         self.discover()
 
-    def _own(self, name, default, description):
-        if self.has_parameter(name):
-            value = self.get_parameter(name).value
-            if type(value) is not type(default) and not (
-                    isinstance(default, float) and isinstance(value, int)):
-                raise ParameterError(f'parameter {name!r} must be a {type(default).__name__}, '
-                                     f'got {value!r}')
-            return type(default)(value) if isinstance(default, float) else value
-        return declare(self, name, default, description)
+    def _declare_passed_through(self):
+        """Declare, as given, every override that is not the recorder's own; return them."""
+        values = {}
+        # rclpy has no public accessor for a node's overrides (the params files and -p).
+        for name, parameter in sorted(self._parameter_overrides.items()):
+            if name in OWN_PARAMETERS or name.startswith('qos_overrides'):
+                continue
+            value = parameter.value
+            if value is None:  # an empty list: rcl gives it no type
+                values[name] = []
+                continue
+            if not self.has_parameter(name):
+                self.declare_parameter(name, value)
+            values[name] = self.get_parameter(name).value
+        return values
 
     def run_parameters(self):
         """Every parameter the recorder was given that is not its own: robot, case, rate."""
-        values = {}
-        for name in sorted(self.list_parameters([], 0).names):
-            if name in OWN_PARAMETERS or name.startswith('qos_overrides'):
-                continue
-            values[name] = self.get_parameter(name).value
+        values = {name: list(value) if isinstance(value, (list, tuple)) else value
+                  for name, value in self.passed_through.items()}
         return {'twolink_dynamics.parameters': json.dumps(values, sort_keys=True),
                 'twolink_dynamics.recorder': 'twolink_dynamics bag_recorder'}
+
+    def completeness(self):
+        """Return ``(complete, reason)``: 'true', 'false' or 'unknown', and why."""
+        if self.failed is not None:
+            return 'false', f'recording failed: {self.failed}'
+        counts = self.writer.message_counts
+        if not self.expected_samples:
+            return 'unknown', ('bag_recorder was not told how many samples to expect '
+                               '(expected_samples); it recorded until it was stopped')
+        expected = self.expected_samples
+        counted = [t for t in self.topic_names if t not in UNCOUNTED_TOPICS]
+        short = {t: counts.get(t, 0) for t in counted if counts.get(t, 0) < expected}
+        extra = {t: counts.get(t, 0) for t in counted if counts.get(t, 0) > expected}
+        if not short and not extra:
+            return 'true', ''
+        parts = []
+        if short:
+            parts.append('recording interrupted before the run ended: '
+                         + _counts_text(short, expected, len(counted)))
+        if extra:
+            parts.append('more messages than the run publishes (a second publisher on the '
+                         'graph?): ' + _counts_text(extra, expected, len(counted)))
+        return 'false', '; '.join(parts)
 
     def discover(self):
         """Subscribe to every wanted topic that now has a publisher."""
@@ -153,15 +203,28 @@ class BagRecorder(Node):
         self.get_logger().error(f'recording stopped: {exc}')
 
     def close(self):
-        """Close the bag cleanly (also on SIGINT/SIGTERM) and log the counts."""
+        """Mark the bag complete or partial, close it (also on SIGINT/SIGTERM), log counts."""
+        complete, reason = self.completeness()
         try:
+            if self.failed is None:
+                for key, value in verdict_marks(complete, reason).items():
+                    self.writer.set_custom_data(key, value)
             self.writer.close()
         except BagError as exc:
             self.get_logger().error(f'closing the bag failed: {exc}')
             self.exit_code = 1
         counts = self.writer.message_counts
         self.get_logger().info(f'bag {self.output} closed: received {self.received}, '
-                               f'written {counts}')
+                               f'written {counts}; complete: {complete}'
+                               + (f' ({reason})' if reason else ''))
+
+
+def _counts_text(counts, expected, topics):
+    """Return '12 of 601 samples on every recorded topic' or '/a 12 of 601, /b 3 of 601'."""
+    values = set(counts.values())
+    if len(counts) == topics and len(values) == 1:
+        return f'{values.pop()} of {expected} samples on every recorded topic'
+    return ', '.join(f'{topic} {n} of {expected}' for topic, n in counts.items())
 
 
 def main(args=None):

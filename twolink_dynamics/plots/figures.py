@@ -8,6 +8,11 @@ no display, no pyplot state), so the drawn data can be read back with
 every figure of a run with a file name that carries the paper's figure number where the
 paper has that figure (``fig22_tau1_vs_theta1.png``); the others are named
 ``run-<case>_...`` (or ``<bag>_...`` for a bag that names no paper case).
+
+:func:`missing_data` names what a bag lacks for the figures (the setpoints, or any of the five
+torque topics); the tools refuse such a bag (:class:`MissingDataError`, exit 2) instead of
+drawing empty figures.  A bag whose recording was cut short carries ``RunData.partial`` (the
+line to show) and says "PARTIAL bag" in every figure title.
 """
 
 import json
@@ -20,13 +25,15 @@ matplotlib.use('Agg')
 from matplotlib.figure import Figure  # noqa: E402  (after the backend is chosen)
 import numpy as np  # noqa: E402,I100
 
+from ..bag.completeness import partial_line  # noqa: E402
 from ..bag.reader import BagReader  # noqa: E402
+from ..bag.typestore import BagError  # noqa: E402
 from ..bag.writer import is_bag_dir  # noqa: E402
 from ..model.paper_cases import PAPER_CASES  # noqa: E402
 from ..model.torque_split import PART_LABELS, PARTS  # noqa: E402
 
-__all__ = ['FigureSpec', 'RunData', 'draw', 'figure_plan', 'find_bags', 'load_run',
-           'motion_vs_time',
+__all__ = ['FigureSpec', 'MissingDataError', 'RunData', 'draw', 'figure_plan', 'find_bags',
+           'load_run', 'missing_data', 'motion_vs_time', 'require_figure_data',
            'robot_text', 'save_figures', 'torque_vs_angle', 'torque_vs_time']
 
 PARAMETERS_KEY = 'twolink_dynamics.parameters'
@@ -71,7 +78,8 @@ class RunData(NamedTuple):
     ``t`` [s] and ``q`` / ``qd`` / ``qdd`` (N, 2) are the setpoints (``qdd`` from the
     trajectory topic's accelerations when recorded, else the backward difference of the
     velocity); ``torque_t`` [s] and ``torques`` (part -> (M, 2) [N m]) the feedforward.  Time
-    zero is the first setpoint's header stamp.
+    zero is the first setpoint's header stamp.  ``partial`` is the "bag is PARTIAL: ..." line
+    of a recording that was cut short (see bag/completeness.py), else None.
     """
 
     path: str
@@ -85,6 +93,7 @@ class RunData(NamedTuple):
     qdd: np.ndarray
     torque_t: np.ndarray
     torques: dict
+    partial: Optional[str] = None
 
     @property
     def moving_joint(self) -> int:
@@ -123,6 +132,7 @@ def load_run(path) -> RunData:
     """Read the setpoints and feedforward torques of the bag at ``path``; raises BagError."""
     with BagReader(path) as reader:
         custom = reader.custom_data
+        partial = partial_line(custom)
         try:
             parameters = json.loads(custom.get(PARAMETERS_KEY, '{}'))
         except ValueError:
@@ -184,7 +194,30 @@ def load_run(path) -> RunData:
     case = parameters.get('case')
     return RunData(str(path), name, case if isinstance(case, str) else None, parameters,
                    joint_names, t, q, qd, qdd,
-                   torque_t if torque_t is not None else np.zeros(0), parts)
+                   torque_t if torque_t is not None else np.zeros(0), parts, partial)
+
+
+class MissingDataError(BagError):
+    """A bag lacks the topics the figures need; the message names them (one line)."""
+
+
+def missing_data(run: RunData) -> list:
+    """Return the topics (or topic choices) without messages that the figures need."""
+    missing = []
+    if len(run.t) == 0:
+        missing.append(' or '.join(SETPOINT_TOPICS))
+    missing += [TORQUE_TOPICS[p] for p in PARTS if p not in run.torques]
+    return missing
+
+
+def require_figure_data(run: RunData):
+    """Raise :class:`MissingDataError` naming what the bag of ``run`` lacks for the figures."""
+    missing = missing_data(run)
+    if missing:
+        raise MissingDataError(
+            f'bag {run.path} has no messages on {", ".join(missing)}: the figures need the '
+            f'setpoints ({" or ".join(SETPOINT_TOPICS)}) and all five torque topics '
+            f'({", ".join(TORQUE_TOPICS[p] for p in PARTS)})')
 
 
 def robot_text(parameters: dict) -> str:
@@ -213,7 +246,8 @@ def _new_figure(run: RunData, what: str, figure_number=None):
     fig = Figure(figsize=FIGSIZE, dpi=DPI)
     ax = fig.add_subplot(1, 1, 1)
     paper = f' - cf. paper Fig. {figure_number}' if figure_number else ''
-    ax.set_title(f'{_case_text(run)}: {what}{paper}\n{robot_text(run.parameters)}',
+    partial = ' - PARTIAL bag (recording cut short)' if run.partial else ''
+    ax.set_title(f'{_case_text(run)}: {what}{paper}{partial}\n{robot_text(run.parameters)}',
                  fontsize=9)
     ax.grid(True, alpha=0.3)
     return fig, ax

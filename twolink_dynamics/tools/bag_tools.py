@@ -1,7 +1,8 @@
 """
 Command line tools for the package's rosbag2 bags (no ROS needed).
 
-``bag_tools info BAG`` describes a bag, ``bag_tools repair BAG`` makes an interrupted
+``bag_tools info BAG`` describes a bag (and says ``bag is PARTIAL: <why>`` for a recording that
+was cut short), ``bag_tools repair BAG`` makes an interrupted
 recording readable again, and ``bag_tools compare BAG_A BAG_B [--topics T ...]
 [--tolerance X] [--align auto|stamp|relative] [--allow-unmatched]`` compares the joint data
 of two bags.  Exit status: 0 success / within tolerance, 1 tolerance exceeded, 2 usage or
@@ -15,6 +16,7 @@ from twolink_dynamics.bag import (
     bag_summary, BagError, compare_bags, exceeds, format_comparison, repair_bag,
 )
 from twolink_dynamics.bag.compare import ALIGNMENTS, DEFAULT_TOLERANCE
+from twolink_dynamics.bag.completeness import completeness, partial_line
 
 PROG = 'bag_tools'
 
@@ -28,8 +30,15 @@ def _format_info(info):
         f'start:        {info["start_ns"]} ns',
         f'end:          {info["end_ns"]} ns',
         f'messages:     {info["message_count"]}',
-        'topics:',
     ]
+    complete, reason = completeness(info['custom_data'])
+    if complete == 'false':
+        lines.append(partial_line(info['custom_data']))
+    elif complete == 'true':
+        lines.append('complete:     yes (the recorder got every sample of the run)')
+    elif complete is not None:
+        lines.append(f'complete:     {complete}' + (f' ({reason})' if reason else ''))
+    lines.append('topics:')
     width = max((len(name) for name in info['topics']), default=0)
     for name in info['topics']:
         qos = info['qos'].get(name) or [{}]

@@ -242,17 +242,21 @@ def ros_run(case, robot_path, bag, domain_id=None, log_dir=None, use_feedforward
     """Run ``case`` through the ROS graph and record it to ``bag``; return the bag path."""
     import rclpy
     from rclpy.executors import SingleThreadedExecutor
+    from rclpy.signals import SignalHandlerOptions
     from sensor_msgs.msg import JointState
 
     from ..ros.collector import Collector
-    from ..ros.processes import isolated_env, ProcessGroup, wait_until
+    from ..ros.processes import holding_signals, isolated_env, ProcessGroup, wait_until
     from .run_case import default_domain_id
 
     params = load_robot_params(robot_path)
     domain_id = default_domain_id() if domain_id is None else domain_id
     log_dir = log_dir or tempfile.mkdtemp(prefix=f'twolink_sim_{case}_')
     context = rclpy.Context()
-    rclpy.init(context=context, domain_id=domain_id)
+    # The tool's own handlers (main: stop_on_signals) stop the nodes; rclpy's would shut the
+    # context down under the running graph.
+    rclpy.init(context=context, domain_id=domain_id,
+               signal_handler_options=SignalHandlerOptions.NO)
     executor = SingleThreadedExecutor(context=context)
     collector = Collector({'/joint_states': JointState, 'joint_setpoints': JointState},
                           name=f'closed_loop_study_{os.getpid()}', context=context)
@@ -285,9 +289,10 @@ def ros_run(case, robot_path, bag, domain_id=None, log_dir=None, use_feedforward
                 raise RuntimeError(f'bag_recorder failed:\n{processes["bag_recorder"].output()}')
         return bag
     finally:
-        collector.destroy_node()
-        executor.shutdown()
-        rclpy.shutdown(context=context)
+        with holding_signals():
+            collector.destroy_node()
+            executor.shutdown()
+            rclpy.shutdown(context=context)
 
 
 def parse_args(argv):
@@ -332,12 +337,18 @@ def main(argv=None):
         bag = args.output or os.path.join('runs', time.strftime('%Y%m%d-%H%M%S'),
                                           f'sim_{args.ros}')
         os.makedirs(os.path.dirname(bag) or '.', exist_ok=True)
-        try:
-            ros_run(args.ros, robot_path, bag, args.domain_id,
-                    use_feedforward=not args.pd_only)
-        except RuntimeError as exc:
-            print(f'closed_loop_study: {exc}', file=sys.stderr)
-            return 1
+        from ..ros.processes import Interrupted, stop_on_signals
+        with stop_on_signals():
+            try:
+                ros_run(args.ros, robot_path, bag, args.domain_id,
+                        use_feedforward=not args.pd_only)
+            except RuntimeError as exc:
+                print(f'closed_loop_study: {exc}', file=sys.stderr)
+                return 1
+            except Interrupted as exc:
+                print(f'closed_loop_study: interrupted by {exc.name}; every node was stopped '
+                      f'(bag {bag} is cut short)', file=sys.stderr)
+                return exc.exit_code
         print(f'{args.ros}: recorded the simulated run to {bag}')
         return 0
     cases = args.cases or list(PAPER_CASES)

@@ -5,7 +5,10 @@ Draw the paper's figures from bags (no ROS needed).
 against time and against the moving joint's angle, and each joint's angle, velocity and
 acceleration against time, as PNG files.  One bag: the files go into DIR; a folder of bags:
 into DIR/<bag name>/.  Files of a figure the paper has carry its number
-(``fig22_tau1_vs_theta1.png``).  Exit status: 0 done, 2 usage or bag error (one line).
+(``fig22_tau1_vs_theta1.png``).  A bag without the setpoints or one of the five torque
+topics draws nothing: exit 2 and one line naming what is missing.  A bag whose recording was
+cut short is drawn, with one line ``<bag>: bag is PARTIAL: <why>`` on stderr.  Exit status:
+0 done, 2 usage or bag error (one line).
 """
 
 import os
@@ -13,21 +16,32 @@ import sys
 
 from .cli import OneLineErrorParser
 from ..bag.typestore import BagError
-from ..plots.figures import DPI, find_bags, load_run, save_figures
+from ..plots.figures import DPI, find_bags, load_run, require_figure_data, save_figures
 
 PROG = 'plot_bags'
 
 
-def plot_bags(path, output, dpi=DPI, out=None):
-    """Draw the figures of the bag or folder ``path`` into ``output``; return the PNG paths."""
+def plot_bags(path, output, dpi=DPI, out=None, err=None):
+    """
+    Draw the figures of the bag or folder ``path`` into ``output``; return the PNG paths.
+
+    Every bag is read and checked first: one without the data the figures need raises
+    :class:`~twolink_dynamics.plots.figures.MissingDataError` before anything is drawn.
+    """
     out = out or sys.stdout
+    err = err or sys.stderr
     bags = find_bags(path)
     if not bags:
         raise FileNotFoundError(f'{path} holds no bag')
     single = len(bags) == 1 and os.path.normpath(bags[0]) == os.path.normpath(str(path))
+    runs = [load_run(bag) for bag in bags]
+    for run in runs:
+        require_figure_data(run)
+    for run in runs:
+        if run.partial:
+            print(f'{PROG}: {run.path}: {run.partial}', file=err, flush=True)
     written = []
-    for i, bag in enumerate(bags, 1):
-        run = load_run(bag)
+    for i, run in enumerate(runs, 1):
         folder = output if single else os.path.join(output, run.name)
         label = f'[{i}/{len(bags)}] {run.name}'
 

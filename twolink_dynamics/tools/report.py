@@ -4,8 +4,11 @@ Write a Markdown report of a folder of bags (no ROS needed).
 ``report BAG_FOLDER --output FILE.md [--figures DIR] [--dpi N]`` draws every figure of
 every bag (into ``<FILE>_figures/<bag>/`` beside FILE.md unless ``--figures`` says
 otherwise), and writes a page with the paper's section-3 observations checked on the data,
-a table of peak |torque| per part and joint for each bag, and the figures.  Exit status:
-0 written (whatever the checks say), 2 usage or bag error (one line on stderr).
+a table of peak |torque| per part and joint for each bag, and the figures.  A bag without the
+setpoints or one of the five torque topics makes it write nothing: exit 2 and one line naming
+what is missing.  A bag whose recording was cut short is reported, marked PARTIAL in the page
+and with one line ``<bag>: bag is PARTIAL: <why>`` on stderr.  Exit status: 0 written
+(whatever the checks say), 2 usage or bag error (one line on stderr).
 """
 
 import os
@@ -17,7 +20,8 @@ from .cli import OneLineErrorParser
 from ..bag.typestore import BagError
 from ..model.paper_cases import PAPER_CASES
 from ..model.torque_split import PART_LABELS, PARTS
-from ..plots.figures import DPI, find_bags, load_run, robot_text, save_figures
+from ..plots.figures import (
+    DPI, find_bags, load_run, require_figure_data, robot_text, save_figures)
 from ..plots.observations import check_observations
 
 PROG = 'report'
@@ -43,7 +47,7 @@ def peak_table(runs) -> list:
 
 
 def write_report(bag_folder, output, figures_dir=None, dpi=DPI, out=None,
-                 command=None):
+                 command=None, err=None):
     """
     Write the report of the bags in ``bag_folder`` to ``output`` (Markdown).
 
@@ -51,6 +55,7 @@ def write_report(bag_folder, output, figures_dir=None, dpi=DPI, out=None,
     regenerate the page (default: the report command for these paths).
     """
     out = out or sys.stdout
+    err = err or sys.stderr
     output = str(output)
     base = os.path.dirname(os.path.abspath(output))
     if figures_dir is None:
@@ -60,6 +65,11 @@ def write_report(bag_folder, output, figures_dir=None, dpi=DPI, out=None,
         raise FileNotFoundError(f'{bag_folder} holds no bag')
     print(f'report: reading {len(bags)} bag(s) in {bag_folder}', file=out, flush=True)
     runs = [load_run(bag) for bag in bags]
+    for run in runs:
+        require_figure_data(run)
+    for run in runs:
+        if run.partial:
+            print(f'{PROG}: {run.path}: {run.partial}', file=err, flush=True)
     by_case = {}
     for run in runs:
         if run.case and run.case not in by_case:
@@ -96,6 +106,12 @@ def write_report(bag_folder, output, figures_dir=None, dpi=DPI, out=None,
     for k, obs in enumerate(observations, 1):
         lines.append(f'| {k} | {_cell(obs.figure)} | {_cell(obs.statement)} | '
                      f'{_cell(obs.quantity)} | {_cell(obs.criterion)} | **{obs.result}** |')
+    partial = [run for run in runs if run.partial]
+    if partial:
+        lines += ['', '## Partial bags', '',
+                  'These recordings were cut short; their numbers cover only what was recorded.',
+                  '']
+        lines += [f'- `{run.name}`: {_cell(run.partial)}' for run in partial]
     lines += ['', '## Peak |torque| per part and joint [N·m]', ''] + peak_table(runs)
     lines += ['', '## Robot parameters recorded in each bag', '']
     for run in runs:

@@ -4,6 +4,12 @@ The main job: run paper cases through the real ROS graph and report peak torques
 Each case starts ``dynamics_node`` and ``trajectory_node`` as separate processes on an
 isolated graph, collects every message they publish, checks that nothing was lost and prints
 the peak |ACC|, |CENT|, |COR|, |GRV| and |TOTAL| per joint.
+
+Every run is checked (docs/reliability.md): each data topic must have received exactly N + 1
+samples, each stamp once (a second graph on the same domain duplicates them), and the bag
+must hold exactly what the run's own subscriber received.  SIGINT, SIGTERM and SIGHUP stop
+every node and exit 128 + the signal (130 for Ctrl-C) with one line; a bag cut short says
+so in its metadata.
 """
 
 import argparse
@@ -15,7 +21,9 @@ from typing import NamedTuple
 
 import rclpy
 from rclpy.executors import SingleThreadedExecutor
+from rclpy.signals import SignalHandlerOptions
 
+from ..bag.completeness import bag_custom_data, partial_line
 from ..bag.reader import BagReader
 from ..bag.typestore import BagError
 from ..config_paths import case_file, robot_file
@@ -26,11 +34,15 @@ from ..model.torque_split import PART_LABELS, PARTS
 from ..nodes.dynamics_node import PART_TOPICS
 from ..ros.collector import Collector
 from ..ros.node_main import EXECUTORS
-from ..ros.processes import isolated_env, ProcessGroup, wait_until
+from ..ros.processes import (
+    holding_signals, Interrupted, isolated_env, ProcessGroup, stop_on_signals, wait_until)
+from ..ros.stamps import stamp_to_ns
 
 DYNAMICS = 'twolink_dynamics.nodes.dynamics_node'
 TRAJECTORY = 'twolink_dynamics.nodes.trajectory_node'
 RECORDER = 'twolink_dynamics.nodes.bag_recorder'
+#: Topics of which a run publishes exactly N + 1 samples (besides the feedforward parts).
+SETPOINT_TOPICS = ('joint_setpoints', 'joint_setpoint_trajectory')
 
 
 class RunError(RuntimeError):
@@ -77,9 +89,13 @@ def run_case(case, robot_path, rate=100.0, input_topic='joint_states', domain_id
     duration = PAPER_CASES[case].duration
     expected = sample_count(duration, rate) + 1
     feedforward_topics = list(PART_TOPICS.values())
+    counted_topics = feedforward_topics + list(SETPOINT_TOPICS)
     spin_with = ['-p', f'executor:={executor}']
     context = rclpy.Context()
-    rclpy.init(context=context, domain_id=domain_id)
+    # No rclpy signal handlers: SIGINT/SIGTERM must not shut the context down under us, the
+    # tool's own handlers (stop_on_signals) stop the nodes in order.
+    rclpy.init(context=context, domain_id=domain_id,
+               signal_handler_options=SignalHandlerOptions.NO)
     collector_executor = SingleThreadedExecutor(context=context)
     collector = None
 
@@ -96,7 +112,8 @@ def run_case(case, robot_path, rate=100.0, input_topic='joint_states', domain_id
                     '--params-file', robot_path, '--params-file', case_params,
                     '-p', f'rate:={float(rate)}', '-p', f'input:={input_topic}',
                     '-p', f'output:={bag}', '-p', f'storage:={storage}',
-                    '-p', f'overwrite:={str(bool(overwrite)).lower()}', *spin_with])
+                    '-p', f'overwrite:={str(bool(overwrite)).lower()}',
+                    '-p', f'expected_samples:={expected}', *spin_with])
             listeners = 1 + (recorder is not None)  # the collector, the recorder
             # dynamics_node opens its input once its writers have matched both listeners:
             # nothing it computes is then lost to a reader it does not know yet.
@@ -128,8 +145,9 @@ def run_case(case, robot_path, rate=100.0, input_topic='joint_states', domain_id
             if trajectory.poll() != 0:
                 raise RunError(f'{case}: trajectory_node failed (exit {trajectory.poll()}):\n'
                                f'{trajectory.output()}')
-            complete = spin_until(
-                lambda: all(collector.count(t) >= expected for t in feedforward_topics), 10.0)
+            # The exact check (_check_samples) comes after the nodes have ended.
+            spin_until(lambda: all(collector.count(t) >= expected for t in counted_topics),
+                       10.0)
             # Let a final diagnostics report arrive, then end the nodes.
             spin_until(lambda: False, 1.2)
             for process in (dynamics, recorder):
@@ -137,30 +155,63 @@ def run_case(case, robot_path, rate=100.0, input_topic='joint_states', domain_id
                     raise RunError(f'{case}: {process.name} died:\n{process.output()}')
             if recorder is not None and recorder.stop() != 0:
                 raise RunError(f'{case}: bag_recorder failed:\n{recorder.output()}')
-        counts = {t: collector.count(t) for t in collector.messages}
-        if not complete:
-            raise RunError(f'{case}: expected {expected} samples per feedforward topic, '
-                           f'received {counts}')
+        _check_samples(case, collector.messages, counted_topics, expected, domain_id)
         if bag is not None:
-            _check_bag_counts(case, bag, counts)
+            _check_bag(case, bag, collector.messages)
         return CaseRun(case, expected, {t: list(m) for t, m in collector.messages.items()},
                        {'case': case, 'rate': rate, 'input': input_topic, 'bag': bag})
     finally:
-        if collector is not None:
-            collector.destroy_node()
-        collector_executor.shutdown()
-        rclpy.shutdown(context=context)
+        with holding_signals():
+            if collector is not None:
+                collector.destroy_node()
+            collector_executor.shutdown()
+            rclpy.shutdown(context=context)
 
 
-def _check_bag_counts(case, bag, counts):
-    """Fail unless the bag holds as many messages as the collector got on every data topic."""
+def _check_samples(case, messages, topics, expected, domain_id):
+    """Fail unless every topic of ``topics`` received exactly ``expected`` stamps, each once."""
+    problems, duplicated = [], False
+    for topic in topics:
+        stamps = [stamp_to_ns(m.header.stamp) for m in messages[topic]]
+        repeated = len(stamps) - len(set(stamps))
+        if repeated:
+            duplicated = True
+            problems.append(f'{topic}: {len(stamps)} samples, {repeated} of them a stamp '
+                            'received before (duplicates)')
+        elif len(stamps) != expected:
+            problems.append(f'{topic}: {len(stamps)} samples')
+    if not problems:
+        return
+    hint = (f' Another publisher is on ROS domain {domain_id} (a second run_case, node or '
+            'bag replay?): give each run a domain of its own (--domain-id).' if duplicated
+            else '')
+    raise RunError(f'{case}: expected exactly {expected} samples per topic, each stamp once; '
+                   f'{"; ".join(problems)}.{hint}')
+
+
+def _fingerprint(msg):
+    """Return what identifies one received sample: its stamp and its joint values."""
+    stamp = stamp_to_ns(msg.header.stamp)
+    if hasattr(msg, 'effort'):
+        return (stamp, tuple(msg.name), tuple(float(v) for v in msg.position),
+                tuple(float(v) for v in msg.velocity), tuple(float(v) for v in msg.effort))
+    return (stamp, tuple(msg.joint_names), len(msg.points))
+
+
+def _check_bag(case, bag, messages):
+    """Fail unless the bag holds exactly the samples the collector got on every data topic."""
+    received = {t: sorted(_fingerprint(m) for m in msgs) for t, msgs in messages.items()
+                if t != '/diagnostics'}
+    recorded = {t: [] for t in received}
     with BagReader(bag) as reader:
-        in_bag = {name.lstrip('/'): topic.message_count for name, topic in reader.topics.items()}
-    lost = {t: (n, in_bag.get(t.lstrip('/'), 0)) for t, n in counts.items()
-            if t != '/diagnostics' and in_bag.get(t.lstrip('/'), 0) != n}
-    if lost:
+        wanted = [name for name in reader.topics if name.lstrip('/') in received]
+        for message in reader.messages(wanted):
+            recorded[message.topic.lstrip('/')].append(_fingerprint(message.msg))
+    differ = {t: (len(received[t]), len(recorded[t])) for t in received
+              if sorted(recorded[t]) != received[t]}
+    if differ:
         raise RunError(f'{case}: bag {bag} disagrees with what was received '
-                       f'(received, recorded): {lost}')
+                       f'(received, recorded): {differ}')
 
 
 def peak_table(run: CaseRun, joint_names=('joint1', 'joint2')):
@@ -229,7 +280,42 @@ def progress_bar(label):
     return draw
 
 
+def _output_folder(path):
+    """Create the bag folder ``path``; return None, or one line saying why it cannot be used."""
+    try:
+        os.makedirs(path, exist_ok=True)
+        with tempfile.TemporaryFile(dir=path):
+            pass
+    except OSError as exc:
+        reason = exc.strerror or type(exc).__name__
+        where = f' ({exc.filename})' if exc.filename and str(exc.filename) != path else ''
+        return f'cannot write bags to --output {path}: {reason}{where}'
+    return None
+
+
+def _interrupted_line(exc, bag):
+    """Return the one line printed when a signal stopped the run."""
+    line = f'run_case: interrupted by {exc.name}; every node was stopped'
+    if bag is not None and os.path.isdir(bag):
+        partial = partial_line(bag_custom_data(bag))
+        line += f'; {bag}: {partial}' if partial else f'; bag {bag} kept'
+    return line
+
+
 def main(argv=None):
+    """Run the command line; return the exit status (128 + signal when interrupted)."""
+    current = {'bag': None}
+    with stop_on_signals():
+        try:
+            return _main(argv, current)
+        except Interrupted as exc:
+            if sys.stdout.isatty():
+                print()
+            print(_interrupted_line(exc, current['bag']), file=sys.stderr, flush=True)
+            return exc.exit_code
+
+
+def _main(argv, current):
     args = parse_args(sys.argv[1:] if argv is None else argv)
     robot_path = args.robot or robot_file()
     try:
@@ -241,13 +327,17 @@ def main(argv=None):
     output = None
     if not args.no_record:
         output = args.output or os.path.join('runs', time.strftime('%Y%m%d-%H%M%S'))
-        os.makedirs(output, exist_ok=True)
+        problem = _output_folder(output)
+        if problem:
+            print(f'run_case: {problem}', file=sys.stderr)
+            return 2
     print(f'robot {robot_path}: {robot} (the paper gives no numbers: assumed values)')
     for i, case in enumerate(cases, 1):
         started = time.monotonic()
         label = f'[{i}/{len(cases)}] {case}'
         print(f'{label} ...', flush=True)
         bag = None if output is None else os.path.join(output, case)
+        current['bag'] = bag
         try:
             run = run_case(case, robot_path, args.rate, args.input, args.domain_id,
                            args.log_dir, bag=bag, storage=args.storage,
