@@ -151,3 +151,43 @@ def test_a_setpoint_without_a_computed_joint_is_rejected(ros_graph):
     assert ros_graph.spin_until(lambda: rejected() == 601, 20)
     assert collector.count('feedforward_effort') == 0
     assert "message lacks joint(s) ['shoulder_pan_joint'" in dynamics.output()
+
+
+UR5_MOTION_FILE = """/**:
+  ros__parameters:
+    joint_names: [shoulder_pan_joint, shoulder_lift_joint, elbow_joint, wrist_1_joint,
+                  wrist_2_joint, wrist_3_joint]
+    start_positions: [0.0, -1.2, 1.0, -0.5, 0.3, 0.0]
+    goal_positions: [1.0, -0.4, 1.8, 0.5, -0.6, 1.5]
+    duration: 1.5
+"""
+
+
+@pytest.mark.ros
+def test_run_case_records_a_urdf_arms_motion(domain_id, tmp_path, capsys):
+    from twolink_dynamics.bag.reader import BagReader
+    from twolink_dynamics.tools import run_case
+    motion = tmp_path / 'ur5_reach.yaml'
+    motion.write_text(UR5_MOTION_FILE)
+    code = run_case.main(['--robot-description', UR5, '--motion', str(motion),
+                          '--output', str(tmp_path / 'runs'), '--domain-id', str(domain_id)])
+    out = capsys.readouterr().out
+    assert code == 0, out
+    assert 'ur5_reach: 151 samples per topic received' in out
+    assert 'shoulder_pan_joint' in out and 'wrist_3_joint' in out
+    with BagReader(str(tmp_path / 'runs' / 'ur5_reach')) as reader:
+        assert reader.topics['/feedforward_effort'].message_count == 151
+
+
+@pytest.mark.parametrize('text, named', [
+    ('/**:\n  ros__parameters:\n    start_positions: [0.0]\n', 'goal_positions'),
+    ('/**:\n  ros__parameters:\n    duration: [1\n', 'not valid YAML'),
+])
+def test_run_case_refuses_a_bad_motion_file(text, named, tmp_path, capsys):
+    from twolink_dynamics.tools import run_case
+    motion = tmp_path / 'bad.yaml'
+    motion.write_text(text)
+    assert run_case.main(['--robot-description', UR5, '--motion', str(motion),
+                          '--no-record']) == 2
+    err = capsys.readouterr().err
+    assert named in err and 'Traceback' not in err

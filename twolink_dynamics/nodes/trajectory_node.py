@@ -1,7 +1,6 @@
 """trajectory_node: publishes the paper's bang-bang motion as joint setpoints."""
 
 from fractions import Fraction
-import math
 
 from builtin_interfaces.msg import Duration
 from rclpy.duration import Duration as RclDuration
@@ -11,49 +10,12 @@ from rclpy.task import Future
 from sensor_msgs.msg import JointState
 from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
 
-from ..model.bang_bang_profile import bang_bang_profile, duration_from_speed, sample_count
-from ..model.paper_cases import PAPER_CASES
+from ..model.bang_bang_profile import bang_bang_profile, sample_count
+from ..model.motion import MotionError, resolve_motion
 from ..ros.node_main import EXECUTORS, run_node
 from ..ros.params import declare, declare_joint_names, ParameterError
 from ..ros.qos import STREAM_QOS
 from ..ros.stamps import ns_to_time
-
-
-def resolve_motion(case, start, goal, duration, average_speed, peak_speed, n=2):
-    """Start, goal ([rad] or [m], n joints) and T [s] from a paper case and/or parameters."""
-    if case:
-        if case not in PAPER_CASES:
-            raise ParameterError(f"parameter 'case' is {case!r}; known paper cases: "
-                                 f'{", ".join(PAPER_CASES)}')
-        paper = PAPER_CASES[case]
-        start = paper.start_positions if start is None else start
-        goal = paper.goal_positions if goal is None else goal
-    if start is None or goal is None:
-        raise ParameterError("set parameter 'case' (a paper case) or both "
-                             "'start_positions' and 'goal_positions' [rad]")
-    start, goal = list(start), list(goal)
-    if len(start) != n or len(goal) != n:
-        raise ParameterError("parameters 'start_positions' and 'goal_positions' need one "
-                             f'value per joint ({n}), got {start} and {goal}')
-    if not all(math.isfinite(v) for v in start + goal):
-        raise ParameterError(f'start/goal positions must be finite, got {start} and {goal}')
-    speeds = [s for s in (average_speed, peak_speed) if s > 0.0]
-    if len(speeds) + (duration > 0.0) > 1:
-        raise ParameterError("set only one of 'duration', 'average_speed' and "
-                             "'peak_speed'")
-    try:
-        if average_speed > 0.0:
-            duration = duration_from_speed(start, goal, average_speed=average_speed)
-        elif peak_speed > 0.0:
-            duration = duration_from_speed(start, goal, peak_speed=peak_speed)
-    except ValueError as exc:
-        raise ParameterError(f'cannot derive the duration: {exc}') from None
-    if duration <= 0.0:
-        if not case:
-            raise ParameterError("set 'duration' [s], 'average_speed' or 'peak_speed' "
-                                 '[rad/s]')
-        duration = PAPER_CASES[case].duration
-    return start, goal, float(duration)
 
 
 class TrajectoryNode(Node):
@@ -94,8 +56,11 @@ class TrajectoryNode(Node):
         self.executor_kind = declare(self, 'executor', 'single_threaded',
                                      f'executor to spin with: one of {EXECUTORS}')
         self.case = case
-        self.start, self.goal, self.duration = resolve_motion(
-            case, start, goal, duration, average_speed, peak_speed, len(self.joint_names))
+        try:
+            self.start, self.goal, self.duration = resolve_motion(
+                case, start, goal, duration, average_speed, peak_speed, len(self.joint_names))
+        except MotionError as exc:
+            raise ParameterError(str(exc)) from None
         self.last_index = sample_count(self.duration, self.rate)
         self._rate_fraction = Fraction(self.rate).limit_denominator(1_000_000)
 

@@ -28,12 +28,15 @@ from ..bag.reader import BagReader
 from ..bag.typestore import BagError
 from ..config_paths import case_file, robot_file
 from ..model.bang_bang_profile import sample_count
+from ..model.motion import motion_from_parameters, MotionError
 from ..model.paper_cases import PAPER_CASES
 from ..model.robot_params import load_robot_params, RobotParamsError
 from ..model.torque_split import PART_LABELS, PARTS
+from ..model.urdf_model import RobotDescriptionError, UrdfChainModel
 from ..nodes.dynamics_node import PART_TOPICS
 from ..ros.collector import Collector
 from ..ros.node_main import EXECUTORS
+from ..ros.parameter_sources import ParameterSourceError, read_params_file
 from ..ros.processes import (
     holding_signals, Interrupted, isolated_env, ProcessGroup, stop_on_signals, wait_until)
 from ..ros.stamps import stamp_to_ns
@@ -72,21 +75,44 @@ def _recorder_subscribed(node, topics):
                for topic in topics)
 
 
+def motion_file_duration(path: str) -> float:
+    """Return the duration T [s] of the motion a trajectory_node params file describes."""
+    try:
+        document = read_params_file(path)
+        values = {}
+        for key in ('/**', 'trajectory_node', '/trajectory_node'):
+            values.update(document.get(key, {}).get('ros__parameters', {}))
+        return motion_from_parameters(values).duration
+    except (ParameterSourceError, MotionError) as exc:
+        raise RunError(f'motion file {path!r}: {exc}') from None
+
+
 def run_case(case, robot_path, rate=100.0, input_topic='joint_states', domain_id=None,
              log_dir=None, timeout=60.0, bag=None, storage='mcap', overwrite=False,
-             progress=None, executor='single_threaded'):
+             progress=None, executor='single_threaded', robot_description=None,
+             motion=None):
     """
     Run one case end to end; return a CaseRun with every message received.
 
     With ``bag`` (a directory), a bag_recorder process records the run there, and the run
     fails unless the bag holds every message the in-process collector received.
     ``executor`` is what the node processes spin with (``single_threaded`` or ``events``).
+    ``robot_description``: a URDF file the dynamics node computes instead of the paper arm
+    of ``robot_path``. ``motion``: a trajectory_node params file (joint_names,
+    start_positions, goal_positions, duration) run instead of the paper case ``case``,
+    which then only names the run.
     """
     domain_id = default_domain_id() if domain_id is None else domain_id
     env = isolated_env(domain_id)
     log_dir = log_dir or tempfile.mkdtemp(prefix=f'twolink_{case}_')
-    case_params = case_file(case)
-    duration = PAPER_CASES[case].duration
+    case_params = motion or case_file(case)
+    duration = motion_file_duration(motion) if motion else PAPER_CASES[case].duration
+    if robot_description:
+        # The motion file's /** section (joint_names, gravity, ...) is the URDF arm's too.
+        robot_args = ['-p', f'robot_description_file:={robot_description}',
+                      '--params-file', case_params]
+    else:
+        robot_args = ['--params-file', robot_path]
     expected = sample_count(duration, rate) + 1
     feedforward_topics = list(PART_TOPICS.values())
     counted_topics = feedforward_topics + list(SETPOINT_TOPICS)
@@ -109,7 +135,7 @@ def run_case(case, robot_path, rate=100.0, input_topic='joint_states', domain_id
             recorder = None
             if bag is not None:
                 recorder = group.start(RECORDER, [
-                    '--params-file', robot_path, '--params-file', case_params,
+                    *robot_args, '--params-file', case_params,
                     '-p', f'rate:={float(rate)}', '-p', f'input:={input_topic}',
                     '-p', f'output:={bag}', '-p', f'storage:={storage}',
                     '-p', f'overwrite:={str(bool(overwrite)).lower()}',
@@ -118,7 +144,7 @@ def run_case(case, robot_path, rate=100.0, input_topic='joint_states', domain_id
             # dynamics_node opens its input once its writers have matched both listeners:
             # nothing it computes is then lost to a reader it does not know yet.
             dynamics = group.start(DYNAMICS, [
-                '--params-file', robot_path, '-p', f'input:={input_topic}', *spin_with,
+                *robot_args, '-p', f'input:={input_topic}', *spin_with,
                 '-p', f'wait_for_subscribers:={listeners}',
                 '-p', f'wait_for_part_subscribers:={listeners}'])
             recorder_ready = (lambda: True) if recorder is None else (
@@ -214,8 +240,15 @@ def _check_bag(case, bag, messages):
                        f'(received, recorded): {differ}')
 
 
-def peak_table(run: CaseRun, joint_names=('joint1', 'joint2')):
+def run_joint_names(run: CaseRun):
+    """Return the joint names of a run, as its feedforward messages give them."""
+    messages = run.messages[PART_TOPICS['total']]
+    return list(messages[0].name) if messages else ['joint1', 'joint2']
+
+
+def peak_table(run: CaseRun, joint_names=None):
     """Peak |torque| [N m] per part and joint from the received feedforward messages."""
+    joint_names = run_joint_names(run) if joint_names is None else joint_names
     peaks = {}
     for part in PARTS:
         values = [msg.effort for msg in run.messages[PART_TOPICS[part]]]
@@ -224,12 +257,16 @@ def peak_table(run: CaseRun, joint_names=('joint1', 'joint2')):
     return peaks
 
 
-def format_peak_table(run: CaseRun, joint_names=('joint1', 'joint2')):
+def format_peak_table(run: CaseRun, joint_names=None):
+    """Return the peak table as text: one row per part, one column per joint."""
+    joint_names = run_joint_names(run) if joint_names is None else joint_names
     peaks = peak_table(run, joint_names)
+    width = max([12] + [len(j) + 2 for j in joint_names])
     lines = [f'{run.case}: {run.expected} samples per topic received',
-             f'  {"peak |tau| [N m]":<18}' + ''.join(f'{j:>12}' for j in joint_names)]
+             f'  {"peak |tau| [N m]":<18}' + ''.join(f'{j:>{width}}' for j in joint_names)]
     for part in PARTS:
-        lines.append(f'  {PART_LABELS[part]:<18}' + ''.join(f'{v:12.6f}' for v in peaks[part]))
+        lines.append(f'  {PART_LABELS[part]:<18}'
+                     + ''.join(f'{v:{width}.6f}' for v in peaks[part]))
     return '\n'.join(lines)
 
 
@@ -240,6 +277,12 @@ def parse_args(argv):
         'print peak torques.')
     parser.add_argument('cases', nargs='*', metavar='CASE',
                         help=f'paper cases to run (default: all of {", ".join(PAPER_CASES)})')
+    parser.add_argument('--robot-description', default=None, metavar='URDF',
+                        help='URDF file of the arm to compute (default: the paper arm of '
+                        '--robot)')
+    parser.add_argument('--motion', default=None, metavar='PARAMS_FILE',
+                        help='trajectory_node params file of the motion to run (joint_names, '
+                        'start_positions, goal_positions, duration) instead of paper cases')
     parser.add_argument('--robot', default=None,
                         help='robot parameter file (default: config/paper_robot.yaml)')
     parser.add_argument('--rate', type=float, default=100.0, help='setpoint rate [Hz]')
@@ -263,6 +306,11 @@ def parse_args(argv):
         parser.error(f'unknown case(s) {unknown}; known: {", ".join(PAPER_CASES)}')
     if not args.rate > 0:
         parser.error('--rate must be > 0')
+    if args.motion and args.cases:
+        parser.error('give paper cases or --motion, not both')
+    for path in (args.motion, args.robot_description):
+        if path and not os.path.isfile(path):
+            parser.error(f'no such file: {path}')
     return args
 
 
@@ -323,7 +371,18 @@ def _main(argv, current):
     except RobotParamsError as exc:
         print(f'run_case: {exc}', file=sys.stderr)
         return 2
-    cases = args.cases or list(PAPER_CASES)
+    try:
+        if args.motion:
+            motion_file_duration(args.motion)
+        if args.robot_description:
+            UrdfChainModel.from_urdf_file(args.robot_description)
+    except (RunError, RobotDescriptionError) as exc:
+        print(f'run_case: {exc}', file=sys.stderr)
+        return 2
+    if args.motion:
+        cases = [os.path.splitext(os.path.basename(args.motion))[0]]
+    else:
+        cases = args.cases or list(PAPER_CASES)
     output = None
     if not args.no_record:
         output = args.output or os.path.join('runs', time.strftime('%Y%m%d-%H%M%S'))
@@ -331,7 +390,10 @@ def _main(argv, current):
         if problem:
             print(f'run_case: {problem}', file=sys.stderr)
             return 2
-    print(f'robot {robot_path}: {robot} (the paper gives no numbers: assumed values)')
+    if args.robot_description:
+        print(f'robot {args.robot_description} (URDF)')
+    else:
+        print(f'robot {robot_path}: {robot} (the paper gives no numbers: assumed values)')
     for i, case in enumerate(cases, 1):
         started = time.monotonic()
         label = f'[{i}/{len(cases)}] {case}'
@@ -342,7 +404,8 @@ def _main(argv, current):
             run = run_case(case, robot_path, args.rate, args.input, args.domain_id,
                            args.log_dir, bag=bag, storage=args.storage,
                            overwrite=args.overwrite, progress=progress_bar(label),
-                           executor=args.executor)
+                           executor=args.executor, robot_description=args.robot_description,
+                           motion=args.motion)
         except (RunError, BagError) as exc:
             print(f'\nrun_case: {exc}', file=sys.stderr)
             return 1
