@@ -367,3 +367,22 @@ def find_bags(path) -> list:
         return [path]
     return [os.path.join(path, name) for name in sorted(os.listdir(path))
             if is_bag_dir(os.path.join(path, name))]
+
+
+def load_figure_runs(path, prog, err) -> list:
+    """
+    Load every bag under ``path`` for figures; say on ``err`` which are partial.
+
+    Raises FileNotFoundError when there is no bag, and the error of
+    :func:`require_figure_data` when one lacks a topic, before anything is drawn.
+    """
+    bags = find_bags(path)
+    if not bags:
+        raise FileNotFoundError(f'{path} holds no bag')
+    runs = [load_run(bag) for bag in bags]
+    for run in runs:
+        require_figure_data(run)
+    for run in runs:
+        if run.partial:
+            print(f'{prog}: {run.path}: {run.partial}', file=err, flush=True)
+    return runs

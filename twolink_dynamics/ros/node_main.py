@@ -110,7 +110,7 @@ def run_node(node_class, args=None):
 
 def run_draining_node(node_class, args=None, quiet_period=0.3):
     """
-    Like :func:`run_node`, but SIGINT/SIGTERM first drain what has already arrived.
+    Like :func:`run_node`, but SIGINT, SIGTERM and SIGHUP first drain what has already arrived.
 
     Messages the middleware has accepted (and acknowledged) but whose callbacks have not run
     yet are processed before ``node.close()``: the executor spins until ``node.activity()``
@@ -120,7 +120,7 @@ def run_draining_node(node_class, args=None, quiet_period=0.3):
         return 2
     stop = []
     previous = {sig: signal.signal(sig, lambda signum, _frame: stop.append(signum))
-                for sig in (signal.SIGINT, signal.SIGTERM)}
+                for sig in (signal.SIGINT, signal.SIGTERM, signal.SIGHUP)}
     node = None
     try:
         node, executor = _create(node_class, args)

@@ -16,7 +16,7 @@ import sys
 
 from .cli import OneLineErrorParser
 from ..bag.typestore import BagError
-from ..plots.figures import DPI, find_bags, load_run, require_figure_data, save_figures
+from ..plots.figures import DPI, load_figure_runs, save_figures
 
 PROG = 'plot_bags'
 
@@ -30,20 +30,12 @@ def plot_bags(path, output, dpi=DPI, out=None, err=None):
     """
     out = out or sys.stdout
     err = err or sys.stderr
-    bags = find_bags(path)
-    if not bags:
-        raise FileNotFoundError(f'{path} holds no bag')
-    single = len(bags) == 1 and os.path.normpath(bags[0]) == os.path.normpath(str(path))
-    runs = [load_run(bag) for bag in bags]
-    for run in runs:
-        require_figure_data(run)
-    for run in runs:
-        if run.partial:
-            print(f'{PROG}: {run.path}: {run.partial}', file=err, flush=True)
+    runs = load_figure_runs(path, PROG, err)
+    single = len(runs) == 1 and os.path.normpath(runs[0].path) == os.path.normpath(str(path))
     written = []
     for i, run in enumerate(runs, 1):
         folder = output if single else os.path.join(output, run.name)
-        label = f'[{i}/{len(bags)}] {run.name}'
+        label = f'[{i}/{len(runs)}] {run.name}'
 
         def progress(done, total, label=label):
             if out.isatty():

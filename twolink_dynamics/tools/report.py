@@ -21,7 +21,7 @@ from ..bag.typestore import BagError
 from ..model.paper_cases import PAPER_CASES
 from ..model.torque_split import PART_LABELS, PARTS
 from ..plots.figures import (
-    DPI, find_bags, load_run, require_figure_data, robot_text, save_figures)
+    DPI, load_figure_runs, robot_text, save_figures)
 from ..plots.observations import check_observations
 
 PROG = 'report'
@@ -60,16 +60,8 @@ def write_report(bag_folder, output, figures_dir=None, dpi=DPI, out=None,
     base = os.path.dirname(os.path.abspath(output))
     if figures_dir is None:
         figures_dir = os.path.splitext(output)[0] + '_figures'
-    bags = find_bags(bag_folder)
-    if not bags:
-        raise FileNotFoundError(f'{bag_folder} holds no bag')
-    print(f'report: reading {len(bags)} bag(s) in {bag_folder}', file=out, flush=True)
-    runs = [load_run(bag) for bag in bags]
-    for run in runs:
-        require_figure_data(run)
-    for run in runs:
-        if run.partial:
-            print(f'{PROG}: {run.path}: {run.partial}', file=err, flush=True)
+    runs = load_figure_runs(bag_folder, PROG, err)
+    print(f'report: reading {len(runs)} bag(s) in {bag_folder}', file=out, flush=True)
     by_case = {}
     for run in runs:
         if run.case and run.case not in by_case:
