@@ -3,9 +3,9 @@
 import os
 import time
 
+from bench.peers import finish, read_result
 import numpy as np
 
-from bench.peers import finish, read_result
 from twolink_dynamics.config_paths import config_dir
 from twolink_dynamics.ros.processes import isolated_env, ProcessGroup
 
@@ -15,13 +15,23 @@ TARGETS = {
 }
 
 
-def _wait_file(path, timeout):
+def wait_file(path, timeout):
+    """Wait up to ``timeout`` s for ``path`` to exist; return whether it does."""
     deadline = time.monotonic() + timeout
     while time.monotonic() < deadline:
         if os.path.exists(path):
             return True
         time.sleep(0.02)
     return False
+
+
+def percentiles(latency_us):
+    """Return p50, p90, p99 and max of ``latency_us`` as ``*_us`` keys; {} if it is empty."""
+    if not len(latency_us):
+        return {}
+    p50, p90, p99 = np.percentile(latency_us, (50, 90, 99))
+    return {'p50_us': float(p50), 'p90_us': float(p90), 'p99_us': float(p99),
+            'max_us': float(np.max(latency_us))}
 
 
 def run_one(target, executor, duration, rate, domain_id, work_dir):
@@ -48,7 +58,7 @@ def run_one(target, executor, duration, rate, domain_id, work_dir):
             '-p', 'role:=sender', '-p', f'count:={count}', '-p', f'rate:={float(rate)}',
             '-p', f'go_file:={go_file}', '-p', f'out_file:={sender_out}',
             '-p', 'timeout:=60.0'], name='sender')
-        result['ready'] = _wait_file(ready_file, 30.0)
+        result['ready'] = wait_file(ready_file, 30.0)
         time.sleep(1.0)                         # let discovery of every endpoint settle
         with open(go_file, 'w') as stream:
             stream.write('go\n')
@@ -62,11 +72,7 @@ def run_one(target, executor, duration, rate, domain_id, work_dir):
         stamps = received = np.zeros(0, dtype=np.int64)
     result['received'] = int(len(np.unique(stamps)))
     result['duplicates'] = int(len(stamps) - len(np.unique(stamps)))
-    latency_us = (received - stamps) / 1e3
-    if len(latency_us):
-        result['p50_us'] = float(np.percentile(latency_us, 50))
-        result['p99_us'] = float(np.percentile(latency_us, 99))
-        result['max_us'] = float(latency_us.max())
+    result.update(percentiles((received - stamps) / 1e3))
     result['lost'] = int(result.get('sent', 0) - result['received'])
     return result
 

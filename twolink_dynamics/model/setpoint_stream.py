@@ -59,7 +59,7 @@ def pick(values: Sequence[float], indices, field: str, n_names: int):
         raise Rejected('length_mismatch',
                        f'{field} has {len(values)} values for {n_names} names')
     picked = tuple(float(values[i]) for i in indices)
-    if not all(math.isfinite(v) for v in picked):
+    if not all(map(math.isfinite, picked)):
         raise Rejected('non_finite', f'{field} is not finite: {list(picked)}')
     return picked
 
@@ -72,6 +72,8 @@ class SetpointStream:
         self.max_gap_ns = int(round(float(max_gap) * 1e9))
         self._last_stamp_ns: Optional[int] = None
         self._last_qd = None
+        self._last_names = None
+        self._last_indices = None
 
     @property
     def last_stamp_ns(self) -> Optional[int]:
@@ -91,9 +93,16 @@ class SetpointStream:
                            f"stamp {stamp_ns} ns repeats the previous sample's stamp")
         return stamp_ns < self._last_stamp_ns or stamp_ns - self._last_stamp_ns > self.max_gap_ns
 
+    def _indices(self, names):
+        """Index of each configured joint in ``names``, reused while the names repeat."""
+        if names != self._last_names:
+            self._last_indices = joint_indices(names, self.joint_names)
+            self._last_names = list(names)
+        return self._last_indices
+
     def from_joint_state(self, stamp_ns, names, position, velocity) -> JointSample:
         """Validate one JointState's fields; acceleration by backward difference."""
-        indices = joint_indices(names, self.joint_names)
+        indices = self._indices(names)
         q = pick(position, indices, 'position', len(names))
         qd = pick(velocity, indices, 'velocity', len(names))
         new_stream = self._check_stamp(stamp_ns)
@@ -107,7 +116,7 @@ class SetpointStream:
     def from_trajectory_point(self, stamp_ns, names, position, velocity,
                               acceleration) -> JointSample:
         """Validate one trajectory point's fields, keeping its exact accelerations."""
-        indices = joint_indices(names, self.joint_names)
+        indices = self._indices(names)
         q = pick(position, indices, 'position', len(names))
         qd = pick(velocity, indices, 'velocity', len(names))
         qdd = pick(acceleration, indices, 'acceleration', len(names))

@@ -1,11 +1,12 @@
 """dynamics_node: joint setpoints in, torque feedforward and its ACC/CENT/COR/GRV parts out."""
 
 import functools
+import math
 import time
 
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from rclpy.clock import Clock, ClockType
-from rclpy.event_handler import SubscriptionEventCallbacks
+from rclpy.event_handler import PublisherEventCallbacks, SubscriptionEventCallbacks
 from rclpy.node import Node
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray, String
@@ -29,7 +30,8 @@ PART_TOPICS = {part: FEEDFORWARD_TOPIC if part == 'total' else f'{FEEDFORWARD_TO
                for part in PARTS}
 
 
-PUBLISH_ORDER = ('total',) + tuple(p for p in PARTS if p != 'total')
+#: The parts published after TOTAL, for diagnosis.
+DIAGNOSTIC_PARTS = tuple(p for p in PARTS if p != 'total')
 PART_INDEX = {part: i for i, part in enumerate(PARTS)}
 
 
@@ -90,8 +92,15 @@ class DynamicsNode(Node):
         self._received_in_period = 0
         self._period_start = time.monotonic()
 
-        self.publishers_by_part = {part: self.create_publisher(JointState, topic, STREAM_QOS)
-                                   for part, topic in PART_TOPICS.items()}
+        # A part nobody reads is not published (serializing it costs as much as the model).
+        # The count follows the matched events, and publish_diagnostics and the input gate
+        # refresh it from the middleware; TOTAL is always published.
+        self._part_readers = dict.fromkeys(PART_TOPICS, 1)
+        self.publishers_by_part = {
+            part: self.create_publisher(
+                JointState, topic, STREAM_QOS, event_callbacks=PublisherEventCallbacks(
+                    matched=functools.partial(self.on_part_matched, part)))
+            for part, topic in PART_TOPICS.items()}
         self.command_publisher = (
             self.create_publisher(Float64MultiArray, self.command_topic, STREAM_QOS)
             if self.command_topic else None)
@@ -115,6 +124,14 @@ class DynamicsNode(Node):
             self.get_logger().info(
                 f'waiting for the URDF on {self.description_subscription.topic_name}')
 
+    def on_part_matched(self, part, info):
+        self._part_readers[part] = info.current_count
+
+    def refresh_part_readers(self):
+        """Read every part topic's matched subscription count from the middleware."""
+        for part, publisher in self.publishers_by_part.items():
+            self._part_readers[part] = publisher.get_subscription_count()
+
     def use_model(self, model):
         """Compute with ``model`` from now on (its joints name every output)."""
         self.joint_names = list(model.joint_names)
@@ -122,6 +139,8 @@ class DynamicsNode(Node):
                                              self.joint_names)
         self.effort_limits = joint_limits('effort_limits', self._effort_limits,
                                           self.joint_names)
+        self._check_acceleration = any(v < INF for v in self.max_acceleration)
+        self._check_effort = any(v < INF for v in self.effort_limits)
         self.model = model
         self.stream = SetpointStream(self.joint_names, self.max_gap)
         self._outputs = {part: JointState(name=self.joint_names) for part in PARTS}
@@ -173,9 +192,11 @@ class DynamicsNode(Node):
         """Open the input once nothing computed can be lost to a not-yet-matched reader."""
         if self.outputs_matched():
             self._gate_timer.cancel()
+            self.destroy_timer(self._gate_timer)
             self.subscribe_input()
 
     def subscribe_input(self):
+        self.refresh_part_readers()
         msg_type, callback = ((JointState, self.on_joint_state) if self.input == 'joint_states'
                               else (JointTrajectory, self.on_trajectory))
         if self.executor_kind == 'events':
@@ -292,18 +313,34 @@ class DynamicsNode(Node):
     # Output ----------------------------------------------------------------------------------
     def compute_and_publish(self, sample, header, info):
         try:
-            check_limits(sample.qdd, self.max_acceleration, self.joint_names,
-                         'acceleration_limit', 'acceleration', 'rad/s^2')
+            if self._check_acceleration:
+                check_limits(sample.qdd, self.max_acceleration, self.joint_names,
+                             'acceleration_limit', 'acceleration', 'rad/s^2')
             parts = self.model.split_one(sample.q, sample.qd, sample.qdd)
             total = parts[-1]
-            if not all(abs(v) < INF for v in total):
+            if not all(map(math.isfinite, total)):
                 raise Rejected('non_finite_result', f'torque is not finite for q={sample.q} '
                                f'qd={sample.qd} qdd={sample.qdd}')
-            check_limits(total, self.effort_limits, self.joint_names, 'effort_limit',
-                         'feedforward TOTAL', 'N m')
+            if self._check_effort:
+                check_limits(total, self.effort_limits, self.joint_names, 'effort_limit',
+                             'feedforward TOTAL', 'N m')
         except Rejected as exc:
             self.reject(exc, sample.stamp_ns)
             return
+        # TOTAL first (what a controller waits for), then the bookkeeping and the diagnostic
+        # parts; the messages are built once and refilled, as publish() serializes at once.
+        msg = self._outputs['total']
+        msg.header = header
+        msg.effort = total
+        self.publishers_by_part['total'].publish(msg)
+        if self.command_publisher is not None:
+            self.command_publisher.publish(Float64MultiArray(data=list(total)))
+        if self.trajectory_publisher is not None:
+            point = JointTrajectoryPoint(
+                positions=list(sample.q), velocities=list(sample.qd),
+                accelerations=list(sample.qdd), effort=list(total))
+            self.trajectory_publisher.publish(JointTrajectory(
+                header=header, joint_names=self.joint_names, points=[point]))
         if sample.new_stream:
             self.streams_started += 1
             self.integrity.new_stream()
@@ -318,21 +355,12 @@ class DynamicsNode(Node):
         self.stream.accept(sample)
         self._last_sequence = None if info is None else info['publication_sequence_number']
         self.accepted += 1
-        # TOTAL first (what a controller waits for), then the diagnostic parts; the messages
-        # are built once and refilled, since publish() serializes them at once.
-        for part in PUBLISH_ORDER:
-            msg = self._outputs[part]
-            msg.header = header
-            msg.effort = parts[PART_INDEX[part]]
-            self.publishers_by_part[part].publish(msg)
-        if self.command_publisher is not None:
-            self.command_publisher.publish(Float64MultiArray(data=list(total)))
-        if self.trajectory_publisher is not None:
-            point = JointTrajectoryPoint(
-                positions=list(sample.q), velocities=list(sample.qd),
-                accelerations=list(sample.qdd), effort=list(total))
-            self.trajectory_publisher.publish(JointTrajectory(
-                header=header, joint_names=self.joint_names, points=[point]))
+        for part in DIAGNOSTIC_PARTS:
+            if self._part_readers[part]:
+                msg = self._outputs[part]
+                msg.header = header
+                msg.effort = parts[PART_INDEX[part]]
+                self.publishers_by_part[part].publish(msg)
 
     def publish_diagnostics(self):
         now = time.monotonic()
@@ -342,6 +370,7 @@ class DynamicsNode(Node):
         self._period_start = now
         rejected = sum(self.rejected.values())
         missed = self.integrity.missed
+        self.refresh_part_readers()
         publishers = 0
         if self.subscription is not None:
             self.check_single_publisher()
