@@ -31,10 +31,8 @@ Run from the repository root:
 import argparse
 import array
 import datetime
-import importlib.metadata
 import math
 import os
-import platform
 import shlex
 import sys
 import tempfile
@@ -54,6 +52,7 @@ from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy  # noqa: E402
 from rclpy.signals import SignalHandlerOptions  # noqa: E402
 from sensor_msgs.msg import JointState  # noqa: E402
 
+from bench.peers import machine_note  # noqa: E402
 from twolink_dynamics.config_paths import robot_file  # noqa: E402
 from twolink_dynamics.ros.processes import (  # noqa: E402
     Interrupted, isolated_env, ProcessGroup, stop_on_signals, wait_until)
@@ -219,31 +218,15 @@ def run_rate(label, rate, count, period_ns, domain_id, work_dir, settle_s, log):
     return row
 
 
-def machine_note():
-    """Return one line about the machine and the middleware."""
-    cpu = 'unknown CPU'
-    try:
-        with open('/proc/cpuinfo') as stream:
-            cpu = next((line.split(':', 1)[1].strip() for line in stream
-                        if line.startswith('model name')), cpu)
-    except OSError:
-        pass
-    versions = []
-    for name in ('rclpy', 'rmw_fastrtps_cpp', 'ros_fastrtps'):
-        try:
-            versions.append(f'{name} {importlib.metadata.version(name)}')
-        except importlib.metadata.PackageNotFoundError:
-            pass
-    rmw = os.environ.get('RMW_IMPLEMENTATION', 'rmw_fastrtps_cpp (default)')
-    return (f'{os.cpu_count()} cores, shared with other work ({cpu}); Python '
-            f'{platform.python_version()}; {", ".join(versions)}; RMW {rmw}')
+#: The packages whose versions the report names.
+PACKAGES = ('rclpy', 'rmw_fastrtps_cpp', 'ros_fastrtps')
 
 
 def markdown(rows, command, started, load_start, load_end, failures):
     """Return the report as Markdown: context lines, the table, and what it means."""
     out = ['# Missed input of dynamics_node at increasing setpoint rates', '',
            f'Command: `{command}`', '',
-           f'Date: {started:%Y-%m-%d %H:%M %Z}. Machine: {machine_note()}. Load average '
+           f'Date: {started:%Y-%m-%d %H:%M %Z}. Machine: {machine_note(PACKAGES)}. Load average '
            f'(1 min) {load_start:.2f} at the start, {load_end:.2f} at the end.', '',
            'Each rate runs a fresh `dynamics_node` process (`diagnostics_period:=0.2`, '
            '`wait_for_subscribers:=1`) on its own ROS_DOMAIN_ID with localhost discovery. '

@@ -1,7 +1,9 @@
 """Steps every benchmark peer and driver repeats: start gates, ending, reading results."""
 
+import importlib.metadata
 import json
 import os
+import platform
 import time
 
 
@@ -43,3 +45,23 @@ def write_result(path, result):
     if path:
         with open(path, 'w') as stream:
             json.dump(result, stream)
+
+
+def machine_note(packages=('rclpy',)):
+    """Return one line about the machine, the Python and the given packages' versions."""
+    cpu = 'unknown CPU'
+    try:
+        with open('/proc/cpuinfo') as stream:
+            cpu = next((line.split(':', 1)[1].strip() for line in stream
+                        if line.startswith('model name')), cpu)
+    except OSError:
+        pass
+    versions = []
+    for name in packages:
+        try:
+            versions.append(f'{name} {importlib.metadata.version(name)}')
+        except importlib.metadata.PackageNotFoundError:
+            pass
+    rmw = os.environ.get('RMW_IMPLEMENTATION', 'rmw_fastrtps_cpp (default)')
+    return (f'{os.cpu_count()} cores shared with other work ({cpu}), {platform.machine()}; '
+            f'Python {platform.python_version()}; {", ".join(versions)}; RMW {rmw}')

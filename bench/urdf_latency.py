@@ -39,10 +39,8 @@ started is stopped in every case.  Run from the repository root:
 import argparse
 import array
 import datetime
-import importlib.metadata
 import math
 import os
-import platform
 import shlex
 import shutil
 import sys
@@ -55,7 +53,7 @@ if ROOT not in sys.path:
     sys.path.insert(0, ROOT)
 
 from bench.latency import percentiles, wait_file  # noqa: E402
-from bench.peers import wait_to_start  # noqa: E402
+from bench.peers import machine_note, wait_to_start  # noqa: E402
 from bench.urdf_split import ROBOTS, ROBOTS_DIR  # noqa: E402
 from diagnostic_msgs.msg import DiagnosticArray  # noqa: E402
 import numpy as np  # noqa: E402
@@ -245,24 +243,8 @@ def run_one(target, samples, start_ns, args, domain_id, work_dir, log):
     return row, latency_us
 
 
-def machine_note():
-    """Return one line about the machine, the Python and the ROS wheels."""
-    cpu = 'unknown CPU'
-    try:
-        with open('/proc/cpuinfo') as stream:
-            cpu = next((line.split(':', 1)[1].strip() for line in stream
-                        if line.startswith('model name')), cpu)
-    except OSError:
-        pass
-    versions = []
-    for name in ('rclpy', 'pin', 'numba', 'numpy'):
-        try:
-            versions.append(f'{name} {importlib.metadata.version(name)}')
-        except importlib.metadata.PackageNotFoundError:
-            pass
-    rmw = os.environ.get('RMW_IMPLEMENTATION', 'rmw_fastrtps_cpp (default)')
-    return (f'{os.cpu_count()} cores shared with other work ({cpu}), {platform.machine()}; '
-            f'Python {platform.python_version()}; {", ".join(versions)}; RMW {rmw}')
+#: The packages whose versions the report names.
+PACKAGES = ('rclpy', 'pin', 'numba', 'numpy')
 
 
 def failures_of(row):
@@ -288,8 +270,8 @@ def markdown(rows, pooled, args, command, started, load):
     relay_p50 = pooled['relay'].get('p50_us')
     lines = [f'## Run of {started:%Y-%m-%d %H:%M:%S %Z}', '',
              f'Command: `{command}`', '',
-             f'Machine: {machine_note()}. Load average (1 min) {load[0]:.2f} at the start, '
-             f'{load[1]:.2f} at the end.', '',
+             f'Machine: {machine_note(PACKAGES)}. Load average (1 min) {load[0]:.2f} at the '
+             f'start, {load[1]:.2f} at the end.', '',
              f'{args.duration:g} s at {args.rate:g} Hz per run ({len(rows)} runs in this '
              f'order), nodes spun by the {args.executor} executor; dynamics_node on '
              f'`{os.path.relpath(URDF_PATH, ROOT)}` with joints {", ".join(JOINTS)} '
