@@ -14,6 +14,7 @@ import sys
 import pytest
 from rclpy.node import Node
 from sensor_msgs.msg import JointState
+from test_bag_pipeline import start_recorder
 
 from twolink_dynamics.bag.completeness import bag_custom_data, COMPLETE_KEY, REASON_KEY
 from twolink_dynamics.bag.reader import BagReader
@@ -205,16 +206,6 @@ def test_a_complete_run_is_marked_complete(start_run_case):
         assert reader.topics['/feedforward_effort'].message_count == 101
 
 
-def _start_recorder(graph, bag, *args):
-    process = graph.start('bag_recorder', '-p', f'output:={bag}',
-                          '-p', 'topics:=[joint_setpoints]', *args)
-    source = graph.add(Node, 'setpoint_source')
-    publisher = source.create_publisher(JointState, 'joint_setpoints', STREAM_QOS)
-    assert graph.spin_until(lambda: publisher.get_subscription_count() >= 1, 30.0), \
-        process.output()
-    return process, publisher
-
-
 def _publish(publisher, count):
     for k in range(count):
         msg = JointState(name=['joint1', 'joint2'], position=[0.0, 0.0], velocity=[0.0, 0.0])
@@ -228,7 +219,7 @@ def _publish(publisher, count):
 def test_recorder_stopped_before_the_expected_samples_marks_the_bag(sent, complete,
                                                                     ros_graph, tmp_path):
     bag = tmp_path / 'bag'
-    process, publisher = _start_recorder(ros_graph, bag, '-p', 'expected_samples:=40')
+    process, publisher = start_recorder(ros_graph, bag, '-p', 'expected_samples:=40')
     _publish(publisher, sent)
     assert ros_graph.spin_until(lambda: 'subscribed to' in process.output(), 10.0)
     process.send_signal(signal.SIGINT)
@@ -243,7 +234,7 @@ def test_recorder_stopped_before_the_expected_samples_marks_the_bag(sent, comple
 @pytest.mark.ros
 def test_a_killed_recorder_leaves_a_bag_marked_partial(ros_graph, tmp_path):
     bag = tmp_path / 'bag'
-    process, publisher = _start_recorder(ros_graph, bag, '-p', 'expected_samples:=40')
+    process, publisher = start_recorder(ros_graph, bag, '-p', 'expected_samples:=40')
     _publish(publisher, 40)
     process.send_signal(signal.SIGKILL)
     process.wait(10)
