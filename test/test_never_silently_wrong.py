@@ -225,3 +225,25 @@ def test_acceleration_and_effort_limits_reject_and_count(ros_graph):
 def test_bad_limits_refuse_to_start(limit, ros_graph):
     ros_graph.assert_refuses('dynamics_node', ['-p', f'effort_limits:={limit}'],
                              'effort_limits')
+
+
+@pytest.mark.ros
+def test_a_second_dynamics_node_is_an_error_on_diagnostics(ros_graph):
+    """Two dynamics nodes on one graph: a controller would get every sample twice."""
+    collector = ros_graph.add(Collector, {'feedforward_effort': JointState,
+                                          '/diagnostics': DiagnosticArray})
+    first = ros_graph.start('dynamics_node', '-p', 'diagnostics_period:=0.2')
+    second = ros_graph.start('dynamics_node', '-p', 'diagnostics_period:=0.2')
+
+    def errors():
+        return [m.status[0] for m in collector.messages['/diagnostics']
+                if m.status[0].level == DiagnosticStatus.ERROR
+                and '2 publishers on /feedforward_effort' in m.status[0].message]
+    assert ros_graph.spin_until(lambda: len({s.hardware_id for s in errors()}) == 1
+                                and len(errors()) >= 2, 60), first.output() + second.output()
+    assert '[feedforward_publishers]' in first.output() + second.output()
+    second.stop()
+    count = len(collector.messages['/diagnostics'])
+    assert ros_graph.spin_until(
+        lambda: len(collector.messages['/diagnostics']) > count + 3
+        and collector.messages['/diagnostics'][-1].status[0].level == DiagnosticStatus.OK, 30)

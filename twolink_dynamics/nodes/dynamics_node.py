@@ -84,6 +84,7 @@ class DynamicsNode(Node):
         self.integrity = InputIntegrity()
         self.middleware_lost = 0
         self.publisher_conflict = False
+        self._rivals_reported = False
         self._last_sequence = None
         self.errors = ThrottledLog(self.get_logger(), log_period)
         self.accepted = 0
@@ -270,6 +271,19 @@ class DynamicsNode(Node):
                               f'{stamp_ns} ns never arrived (sequence {sequence})')
         return True
 
+    def rival_publishers(self, topic):
+        """Return the other nodes that publish ``topic`` (our output); log when that starts."""
+        infos = self.get_publishers_info_by_topic(topic)
+        rivals = sorted(f'{i.node_namespace.rstrip("/")}/{i.node_name}' for i in infos)
+        if self.get_fully_qualified_name() in rivals:
+            rivals.remove(self.get_fully_qualified_name())
+        if rivals and not self._rivals_reported:
+            self.get_logger().error(
+                f'[feedforward_publishers] {", ".join(rivals)} also publish {topic}: a '
+                'controller listening there gets the samples of every one of them')
+        self._rivals_reported = bool(rivals)
+        return rivals
+
     def on_message_lost(self, info):
         self.middleware_lost += info.total_count_change
 
@@ -371,6 +385,8 @@ class DynamicsNode(Node):
         rejected = sum(self.rejected.values())
         missed = self.integrity.missed
         self.refresh_part_readers()
+        feedforward = self.publishers_by_part['total'].topic_name
+        rivals = self.rival_publishers(feedforward)
         publishers = 0
         if self.subscription is not None:
             self.check_single_publisher()
@@ -393,6 +409,10 @@ class DynamicsNode(Node):
             text = (f'{publishers} publishers on {self.subscription.topic_name} '
                     f'({", ".join(self.publisher_names())}): no feedforward published; '
                     + text)
+        elif rivals:
+            status.level = DiagnosticStatus.ERROR
+            text = (f'{len(rivals) + 1} publishers on {feedforward} ({", ".join(rivals)} and '
+                    'this node): its listeners receive the samples of all of them; ' + text)
         else:
             status.level = (DiagnosticStatus.WARN if rejected or missed or self.middleware_lost
                             else DiagnosticStatus.OK)
@@ -406,7 +426,8 @@ class DynamicsNode(Node):
                   'missed.sequence_gaps': self.integrity.missed_in_sequence,
                   'missed.stamp_gaps': self.integrity.missed_in_stamps,
                   'missed.middleware_reported': self.middleware_lost,
-                  'late_joins': self.integrity.late_joins}
+                  'late_joins': self.integrity.late_joins,
+                  'feedforward_publishers': len(rivals) + 1}
         values.update({f'rejected.{reason}': n for reason, n in self.rejected.items()})
         status.values = [KeyValue(key=k, value=str(v)) for k, v in values.items()]
         array = DiagnosticArray()
