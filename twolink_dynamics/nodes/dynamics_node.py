@@ -6,7 +6,8 @@ import time
 
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from rclpy.clock import Clock, ClockType
-from rclpy.event_handler import PublisherEventCallbacks, SubscriptionEventCallbacks
+from rclpy.event_handler import SubscriptionEventCallbacks
+from rclpy.exceptions import InvalidHandle
 from rclpy.node import Node
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray, String
@@ -30,6 +31,10 @@ PART_TOPICS = {part: FEEDFORWARD_TOPIC if part == 'total' else f'{FEEDFORWARD_TO
                for part in PARTS}
 
 
+#: At most this many queued setpoints are taken in one callback (see on_input).
+DRAIN_LIMIT = 100
+#: The part topics' reader counts are read from the middleware every this many samples.
+PART_READER_REFRESH = 50
 #: The parts published after TOTAL, for diagnosis.
 DIAGNOSTIC_PARTS = tuple(p for p in PARTS if p != 'total')
 PART_INDEX = {part: i for i, part in enumerate(PARTS)}
@@ -94,14 +99,13 @@ class DynamicsNode(Node):
         self._period_start = time.monotonic()
 
         # A part nobody reads is not published (serializing it costs as much as the model).
-        # The count follows the matched events, and publish_diagnostics and the input gate
-        # refresh it from the middleware; TOTAL is always published.
+        # The reader counts are read from the middleware when the input opens, every
+        # PART_READER_REFRESH samples and every diagnostics period (matched-event handlers
+        # would make every executor wait slower); TOTAL is always published.
         self._part_readers = dict.fromkeys(PART_TOPICS, 1)
-        self.publishers_by_part = {
-            part: self.create_publisher(
-                JointState, topic, STREAM_QOS, event_callbacks=PublisherEventCallbacks(
-                    matched=functools.partial(self.on_part_matched, part)))
-            for part, topic in PART_TOPICS.items()}
+        self._samples_to_refresh = PART_READER_REFRESH
+        self.publishers_by_part = {part: self.create_publisher(JointState, topic, STREAM_QOS)
+                                   for part, topic in PART_TOPICS.items()}
         self.command_publisher = (
             self.create_publisher(Float64MultiArray, self.command_topic, STREAM_QOS)
             if self.command_topic else None)
@@ -125,13 +129,11 @@ class DynamicsNode(Node):
             self.get_logger().info(
                 f'waiting for the URDF on {self.description_subscription.topic_name}')
 
-    def on_part_matched(self, part, info):
-        self._part_readers[part] = info.current_count
-
     def refresh_part_readers(self):
         """Read every part topic's matched subscription count from the middleware."""
         for part, publisher in self.publishers_by_part.items():
             self._part_readers[part] = publisher.get_subscription_count()
+        self._samples_to_refresh = PART_READER_REFRESH
 
     def use_model(self, model):
         """Compute with ``model`` from now on (its joints name every output)."""
@@ -198,12 +200,13 @@ class DynamicsNode(Node):
 
     def subscribe_input(self):
         self.refresh_part_readers()
-        msg_type, callback = ((JointState, self.on_joint_state) if self.input == 'joint_states'
-                              else (JointTrajectory, self.on_trajectory))
+        msg_type, handler = ((JointState, self.on_joint_state) if self.input == 'joint_states'
+                             else (JointTrajectory, self.on_trajectory))
+        callback = functools.partial(self.on_input, handler)
         if self.executor_kind == 'events':
             # rclpy 7.1.6's EventsExecutor raises SystemError on callbacks that take the
             # message info: without sequence numbers, only stamp gaps count missed samples.
-            callback = functools.partial(callback, info=None)
+            callback = functools.partial(handler, info=None)
             self.get_logger().warning(
                 'executor events: no message info (rclpy 7.1.6), so missed input is counted '
                 'from stamp gaps only and late joins are not detected')
@@ -287,6 +290,28 @@ class DynamicsNode(Node):
     def on_message_lost(self, info):
         self.middleware_lost += info.total_count_change
 
+    def on_input(self, handler, msg, info):
+        """
+        Handle a setpoint, then the ones already queued behind it (at most DRAIN_LIMIT).
+
+        The SingleThreadedExecutor rebuilds its wait set and wraps a task around every
+        callback, which at 1 kHz costs more than the model; taking the queued messages here
+        keeps up with the input and changes nothing else: the same messages, in order, with
+        their message info.
+        """
+        handler(msg, info)
+        subscription = self.subscription
+        for _ in range(DRAIN_LIMIT):
+            try:
+                with subscription.handle:
+                    taken = subscription.handle.take_message(subscription.msg_type,
+                                                             subscription.raw)
+            except InvalidHandle:
+                return
+            if taken is None:
+                return
+            handler(*taken)
+
     def on_joint_state(self, msg: JointState, info):
         self._received_in_period += 1
         stamp_ns = stamp_to_ns(msg.header.stamp)
@@ -369,6 +394,9 @@ class DynamicsNode(Node):
         self.stream.accept(sample)
         self._last_sequence = None if info is None else info['publication_sequence_number']
         self.accepted += 1
+        self._samples_to_refresh -= 1
+        if not self._samples_to_refresh:
+            self.refresh_part_readers()
         for part in DIAGNOSTIC_PARTS:
             if self._part_readers[part]:
                 msg = self._outputs[part]
