@@ -130,7 +130,11 @@ def test_default_start_order_loses_nothing(dynamics_first, ros_graph):
         return ros_graph.start('trajectory_node', '--params-file', robot_file(),
                                '--params-file', case_file('fig22'))
     if dynamics_first:
-        start_dynamics()
+        # As in two terminals: dynamics_node is up (its log says so) before the second starts.
+        dynamics = start_dynamics()
+        assert ros_graph.spin_until(lambda: 'feedforward' in dynamics.output()
+                                    and collector.publishers_matched(['feedforward_effort']),
+                                    30), dynamics.output()
         trajectory = start_trajectory()
     else:
         trajectory = start_trajectory()
