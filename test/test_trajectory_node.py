@@ -16,6 +16,7 @@ from stamped_messages import stamp_ns
 from trajectory_msgs.msg import JointTrajectory
 
 from twolink_dynamics.model.bang_bang_profile import bang_bang_profile
+from twolink_dynamics.model.paper_cases import PAPER_CASES
 from twolink_dynamics.ros.collector import Collector
 
 START_NS = 1000 * 1_000_000_000
@@ -101,3 +102,32 @@ def test_gives_up_when_subscribers_never_come(ros_graph):
                               '-p', 'wait_for_subscribers:=3', '-p', 'subscriber_timeout:=1.0')
     assert process.wait(30) == 1
     assert 'timed out' in process.output()
+
+
+@pytest.mark.ros
+def test_whole_motion_as_one_joint_trajectory(ros_graph):
+    """For joint_trajectory_controller: every point with its time_from_start, stamp 0."""
+    topic = '/joint_trajectory_controller/joint_trajectory'
+    collector = ros_graph.add(Collector, {topic: JointTrajectory,
+                                          'joint_setpoints': JointState})
+    process = ros_graph.start('trajectory_node', '-p', 'case:=fig36',
+                              '-p', f'whole_trajectory_topic:={topic}')
+    assert ros_graph.spin_until(lambda: process.poll() is not None, 60), process.output()
+    assert process.poll() == 0, process.output()
+    assert ros_graph.spin_until(lambda: collector.count(topic) == 1, 10)
+    trajectory = collector.messages[topic][0]
+    assert stamp_ns(trajectory) == 0 and list(trajectory.joint_names) == ['joint1', 'joint2']
+    assert len(trajectory.points) == 101
+    t = np.array([p.time_from_start.sec + p.time_from_start.nanosec * 1e-9
+                  for p in trajectory.points])
+    np.testing.assert_allclose(t, np.arange(101) / 100.0, rtol=0, atol=1e-12)
+    case = PAPER_CASES['fig36']
+    exact = bang_bang_profile(t, case.start_positions, case.goal_positions, case.duration)
+    for field, values in (('positions', exact.q), ('velocities', exact.qd),
+                          ('accelerations', exact.qdd)):
+        got = np.array([getattr(p, field) for p in trajectory.points])
+        np.testing.assert_allclose(got, values, rtol=0, atol=1e-12, err_msg=field)
+    # The streamed setpoints are the same motion.
+    ros_graph.spin_for(0.3)
+    streamed = np.array([m.position for m in collector.messages['joint_setpoints']])
+    np.testing.assert_allclose(streamed, exact.q, rtol=0, atol=1e-12)

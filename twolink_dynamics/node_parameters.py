@@ -7,7 +7,7 @@ PACKAGE_PARAMETERS = {
     'trajectory_node': (
         'average_speed', 'case', 'duration', 'executor', 'goal_positions', 'hold_goal',
         'joint_names', 'peak_speed', 'rate', 'start_positions', 'subscriber_timeout',
-        'wait_for_subscribers', 'wait_for_trajectory_subscribers'),
+        'wait_for_subscribers', 'wait_for_trajectory_subscribers', 'whole_trajectory_topic'),
     'dynamics_node': (
         'a2', 'allow_nonphysical_inertia', 'd1', 'diagnostics_period', 'effort_command_topic',
         'effort_limits', 'error_log_period', 'executor', 'g', 'gravity', 'input', 'joint_names',

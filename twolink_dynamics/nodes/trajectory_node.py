@@ -55,6 +55,11 @@ class TrajectoryNode(Node):
                                  'publishing the goal at the rate instead of exiting')
         self.executor_kind = declare(self, 'executor', 'single_threaded',
                                      f'executor to spin with: one of {EXECUTORS}')
+        self.whole_trajectory_topic = declare(
+            self, 'whole_trajectory_topic', '', 'if set, also publish the whole motion once '
+            'as one JointTrajectory here (every point with its time_from_start, stamp 0: '
+            'start on receipt), e.g. /joint_trajectory_controller/joint_trajectory; the '
+            'motion starts once it has a subscriber')
         self.case = case
         try:
             self.start, self.goal, self.duration = resolve_motion(
@@ -67,6 +72,9 @@ class TrajectoryNode(Node):
         self.state_publisher = self.create_publisher(JointState, 'joint_setpoints', STREAM_QOS)
         self.trajectory_publisher = self.create_publisher(
             JointTrajectory, 'joint_setpoint_trajectory', STREAM_QOS)
+        self.whole_trajectory_publisher = (
+            self.create_publisher(JointTrajectory, self.whole_trajectory_topic, STREAM_QOS)
+            if self.whole_trajectory_topic else None)
         self.done = Future()
         self.exit_code = 0
         self.next_index = 0
@@ -90,7 +98,23 @@ class TrajectoryNode(Node):
     def subscribers_ready(self) -> bool:
         return (self.state_publisher.get_subscription_count() >= self.wait_for_subscribers
                 and self.trajectory_publisher.get_subscription_count()
-                >= self.wait_for_trajectory_subscribers)
+                >= self.wait_for_trajectory_subscribers
+                and (self.whole_trajectory_publisher is None
+                     or self.whole_trajectory_publisher.get_subscription_count() >= 1))
+
+    def whole_trajectory(self) -> JointTrajectory:
+        """Return the motion as one JointTrajectory: points k = 0..N at t_k = k / rate."""
+        offsets = [self.offset_ns(k) for k in range(self.last_index + 1)]
+        motion = bang_bang_profile([o * 1e-9 for o in offsets], self.start, self.goal,
+                                   self.duration)
+        trajectory = JointTrajectory(joint_names=self.joint_names)
+        trajectory.points = [
+            JointTrajectoryPoint(
+                positions=motion.q[k].tolist(), velocities=motion.qd[k].tolist(),
+                accelerations=motion.qdd[k].tolist(),
+                time_from_start=Duration(sec=o // 1_000_000_000, nanosec=o % 1_000_000_000))
+            for k, o in enumerate(offsets)]
+        return trajectory
 
     def on_timer(self):
         now = self.get_clock().now()
@@ -108,6 +132,11 @@ class TrajectoryNode(Node):
                     self.done.set_result(False)
                 return
             self.start_ns = now.nanoseconds
+            if self.whole_trajectory_publisher is not None:
+                self.whole_trajectory_publisher.publish(self.whole_trajectory())
+                self.get_logger().info(
+                    f'published the whole motion ({self.last_index + 1} points) on '
+                    f'{self.whole_trajectory_publisher.topic_name}')
             if self.wait_for_subscribers or self.wait_for_trajectory_subscribers:
                 self.get_logger().info(
                     f'{self.state_publisher.get_subscription_count()} subscriber(s) of '
@@ -149,8 +178,10 @@ class TrajectoryNode(Node):
 
     def finish(self):
         self.timer.cancel()
-        for publisher in (self.state_publisher, self.trajectory_publisher):
-            if not publisher.wait_for_all_acked(RclDuration(seconds=10.0)):
+        for publisher in (self.state_publisher, self.trajectory_publisher,
+                          self.whole_trajectory_publisher):
+            if publisher is not None and not publisher.wait_for_all_acked(
+                    RclDuration(seconds=10.0)):
                 self.get_logger().warning(
                     f'not every subscriber of {publisher.topic_name} acknowledged the motion')
         self.get_logger().info(f'published {self.last_index + 1} samples; done')
