@@ -202,6 +202,7 @@ def test_metadata_yaml(tmp_path):
     info = yaml.safe_load((bag / 'metadata.yaml').read_text())['rosbag2_bagfile_information']
     assert info['version'] == 9
     assert info['storage_identifier'] == 'mcap'
+    assert info['ros_distro'] == os.environ.get('ROS_DISTRO', 'jazzy')
     assert info['relative_file_paths'] == ['run.mcap']
     assert info['message_count'] == len(written)
     assert info['custom_data'] == custom

@@ -197,4 +197,4 @@ rosbag2_bagfile_information:
   custom_data:
     twolink_dynamics.parameters: '{"a2": 1.0, "case": "fig05", "d1": 1.0, "duration": 9.0, "g": 9.80665, "goal_positions": [0.0, 0.7853981633974483], "input": "joint_states", "link1_axial_inertia": 0.0, "m1": 1.0, "m2": 1.0, "rate": 100.0, "start_positions": [0.0, -1.5707963267948966]}'
     twolink_dynamics.recorder: twolink_dynamics bag_recorder
-  ros_distro: rosbags
+  ros_distro: jazzy

@@ -197,4 +197,4 @@ rosbag2_bagfile_information:
   custom_data:
     twolink_dynamics.parameters: '{"a2": 1.0, "case": "fig28", "d1": 1.0, "duration": 2.0, "g": 9.80665, "goal_positions": [0.3490658503988659, 0.6981317007977318], "input": "joint_states", "link1_axial_inertia": 0.0, "m1": 1.0, "m2": 1.0, "rate": 100.0, "start_positions": [-0.17453292519943295, 0.17453292519943295]}'
     twolink_dynamics.recorder: twolink_dynamics bag_recorder
-  ros_distro: rosbags
+  ros_distro: jazzy

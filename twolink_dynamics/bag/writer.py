@@ -54,8 +54,9 @@ _PLUGINS = {'mcap': StoragePlugin.MCAP, 'sqlite3': StoragePlugin.SQLITE3}
 #: RMW_DURATION_INFINITE as rmw reports it for a publisher's deadline, lifespan and lease.
 INFINITE_DURATION = {'sec': 9223372036, 'nsec': 854775807}
 
-#: Written as ``ros_distro`` into metadata.yaml (rosbags' own writer says the same).
-ROS_DISTRO = 'rosbags'
+#: Written as ``ros_distro`` into metadata.yaml, as rosbag2 writes $ROS_DISTRO: the package
+#: targets Jazzy, so a venv without the variable writes ``jazzy`` too.
+ROS_DISTRO = os.environ.get('ROS_DISTRO') or 'jazzy'
 
 _QOS_CHOICES = {
     'reliability': ('reliable', 'best_effort', 'system_default', 'best_available', 'unknown'),
