@@ -44,15 +44,12 @@ if ROOT not in sys.path:
     sys.path.insert(0, ROOT)
 
 from diagnostic_msgs.msg import DiagnosticArray  # noqa: E402
-import rclpy  # noqa: E402
 from rclpy.duration import Duration as RclDuration  # noqa: E402
-from rclpy.executors import SingleThreadedExecutor  # noqa: E402
 from rclpy.node import Node  # noqa: E402
 from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy  # noqa: E402
-from rclpy.signals import SignalHandlerOptions  # noqa: E402
 from sensor_msgs.msg import JointState  # noqa: E402
 
-from bench.peers import machine_note  # noqa: E402
+from bench.peers import machine_note, probe_on_domain  # noqa: E402
 from twolink_dynamics.config_paths import robot_file  # noqa: E402
 from twolink_dynamics.ros.processes import (  # noqa: E402
     Interrupted, isolated_env, ProcessGroup, stop_on_signals, wait_until)
@@ -156,14 +153,7 @@ def run_rate(label, rate, count, period_ns, domain_id, work_dir, settle_s, log):
     env['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
     row = {'label': label, 'rate': rate, 'domain_id': domain_id, 'sent': 0,
            'period_ns': period_ns, 'log_dir': run_dir}
-    context = rclpy.Context()
-    rclpy.init(context=context, domain_id=domain_id,
-               signal_handler_options=SignalHandlerOptions.NO)
-    executor = SingleThreadedExecutor(context=context)
-    probe = None
-    try:
-        probe = Probe(context)
-        executor.add_node(probe)
+    with probe_on_domain(domain_id, Probe) as (probe, executor):
         samples = setpoints(count, period_ns)
         with ProcessGroup(env, run_dir) as group:
             node = group.start('twolink_dynamics.nodes.dynamics_node', [
@@ -207,11 +197,6 @@ def run_rate(label, rate, count, period_ns, domain_id, work_dir, settle_s, log):
                                    f'{stranger(probe)}')
             row['closed'] = closed(probe.counts, count)
             row['node_exit'] = group.stop_all().get('dynamics_node')
-    finally:
-        executor.shutdown()
-        if probe is not None:
-            probe.destroy_node()
-        context.try_shutdown()
     row['true_missed'] = row['sent'] - row['accepted'] - row['rejected']
     row['ok'] = row['missed'] == row['true_missed']
     log(f'  {label}: {row}')

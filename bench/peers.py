@@ -1,10 +1,15 @@
 """Steps every benchmark peer and driver repeats: start gates, ending, reading results."""
 
+import contextlib
 import importlib.metadata
 import json
 import os
 import platform
 import time
+
+import rclpy
+from rclpy.executors import SingleThreadedExecutor
+from rclpy.signals import SignalHandlerOptions
 
 
 def wait_to_start(publishers, subscribers, go_file, timeout):
@@ -65,3 +70,27 @@ def machine_note(packages=('rclpy',)):
     rmw = os.environ.get('RMW_IMPLEMENTATION', 'rmw_fastrtps_cpp (default)')
     return (f'{os.cpu_count()} cores shared with other work ({cpu}), {platform.machine()}; '
             f'Python {platform.python_version()}; {", ".join(versions)}; RMW {rmw}')
+
+
+@contextlib.contextmanager
+def probe_on_domain(domain_id, make_probe):
+    """
+    Yield ``(probe, executor)``: ``make_probe(context)`` on an rclpy context of its own.
+
+    The context is on ``domain_id``, without rclpy's signal handlers (the driver stops its
+    processes itself); node, executor and context always end.
+    """
+    context = rclpy.Context()
+    rclpy.init(context=context, domain_id=domain_id,
+               signal_handler_options=SignalHandlerOptions.NO)
+    executor = SingleThreadedExecutor(context=context)
+    probe = None
+    try:
+        probe = make_probe(context)
+        executor.add_node(probe)
+        yield probe, executor
+    finally:
+        executor.shutdown()
+        if probe is not None:
+            probe.destroy_node()
+        context.try_shutdown()

@@ -53,14 +53,12 @@ if ROOT not in sys.path:
     sys.path.insert(0, ROOT)
 
 from bench.latency import percentiles, wait_file  # noqa: E402
-from bench.peers import machine_note, wait_to_start  # noqa: E402
+from bench.peers import machine_note, probe_on_domain, wait_to_start  # noqa: E402
 from bench.urdf_split import ROBOTS, ROBOTS_DIR  # noqa: E402
 from diagnostic_msgs.msg import DiagnosticArray  # noqa: E402
 import numpy as np  # noqa: E402
 import rclpy  # noqa: E402
-from rclpy.executors import SingleThreadedExecutor  # noqa: E402
 from rclpy.node import Node  # noqa: E402
-from rclpy.signals import SignalHandlerOptions  # noqa: E402
 from sensor_msgs.msg import JointState  # noqa: E402
 
 from twolink_dynamics.model.urdf_model import UrdfChainModel  # noqa: E402
@@ -183,14 +181,7 @@ def run_one(target, samples, start_ns, args, domain_id, work_dir, log):
     row = {'target': target, 'domain_id': domain_id, 'sent': 0, 'received': 0,
            'loadavg_start': os.getloadavg()[0], 'complete': False}
     latency_us = np.zeros(0)
-    context = rclpy.Context()
-    rclpy.init(context=context, domain_id=domain_id,
-               signal_handler_options=SignalHandlerOptions.NO)
-    executor = SingleThreadedExecutor(context=context)
-    probe = None
-    try:
-        probe = Probe(context)
-        executor.add_node(probe)
+    with probe_on_domain(domain_id, Probe) as (probe, executor):
         with ProcessGroup(isolated_env(domain_id), run_dir) as group:
             module, ros_args = target_command(target, args.executor)
             node = group.start(module, ros_args, name=target)
@@ -231,11 +222,6 @@ def run_one(target, samples, start_ns, args, domain_id, work_dir, log):
         latency_us, row['received'], row['duplicates'], row['foreign'] = match(
             data['stamps'], data['received'], published, start_ns, period_ns)
         row['complete'] = True
-    finally:
-        executor.shutdown()
-        if probe is not None:
-            probe.destroy_node()
-        context.try_shutdown()
         row['loadavg_end'] = os.getloadavg()[0]
     row['lost'] = row['sent'] - row['received'] if row['complete'] else count
     row.update(percentiles(latency_us))

@@ -85,15 +85,28 @@ class TrajectoryNode(Node):
             f'{case or "motion"}: {self.start} -> {self.goal} rad in {self.duration} s, '
             f'{self.last_index + 1} samples at {self.rate} Hz')
         if self.wait_for_subscribers or self.wait_for_trajectory_subscribers:
-            self.get_logger().info(
-                f'waiting up to {self.subscriber_timeout} s for {self.wait_for_subscribers} '
-                f'subscriber(s) of joint_setpoints and {self.wait_for_trajectory_subscribers} '
-                'of joint_setpoint_trajectory')
+            self.get_logger().info(f'waiting up to {self.subscriber_timeout} s for '
+                                   + self.subscribers_text(*self.wanted_subscribers()))
 
     def offset_ns(self, index: int) -> int:
         """t_k in integer nanoseconds, exactly k / rate rounded to the nanosecond."""
         r = self._rate_fraction
         return (2 * index * 1_000_000_000 * r.denominator + r.numerator) // (2 * r.numerator)
+
+    def wanted_subscribers(self):
+        """Return how many subscribers of joint_setpoints and of the trajectory it waits for."""
+        return self.wait_for_subscribers, self.wait_for_trajectory_subscribers
+
+    def matched_subscribers(self):
+        """Return how many subscribers of joint_setpoints and of the trajectory are matched."""
+        return (self.state_publisher.get_subscription_count(),
+                self.trajectory_publisher.get_subscription_count())
+
+    @staticmethod
+    def subscribers_text(states: int, trajectories: int) -> str:
+        """Say how many subscribers of each topic, in words for the log."""
+        return (f'{states} subscriber(s) of joint_setpoints and {trajectories} of '
+                'joint_setpoint_trajectory')
 
     def subscribers_ready(self) -> bool:
         return (self.state_publisher.get_subscription_count() >= self.wait_for_subscribers
@@ -124,10 +137,8 @@ class TrajectoryNode(Node):
                 if waited > RclDuration(seconds=self.subscriber_timeout):
                     self.get_logger().error(
                         f'timed out after {self.subscriber_timeout} s waiting for '
-                        f'{self.wait_for_subscribers} subscriber(s) of joint_setpoints and '
-                        f'{self.wait_for_trajectory_subscribers} of joint_setpoint_trajectory'
-                        f' (have {self.state_publisher.get_subscription_count()} and '
-                        f'{self.trajectory_publisher.get_subscription_count()})')
+                        + self.subscribers_text(*self.wanted_subscribers()) + '; have '
+                        + self.subscribers_text(*self.matched_subscribers()))
                     self.exit_code = 1
                     self.done.set_result(False)
                 return
@@ -138,10 +149,8 @@ class TrajectoryNode(Node):
                     f'published the whole motion ({self.last_index + 1} points) on '
                     f'{self.whole_trajectory_publisher.topic_name}')
             if self.wait_for_subscribers or self.wait_for_trajectory_subscribers:
-                self.get_logger().info(
-                    f'{self.state_publisher.get_subscription_count()} subscriber(s) of '
-                    f'joint_setpoints and {self.trajectory_publisher.get_subscription_count()} '
-                    'of joint_setpoint_trajectory matched: starting the motion')
+                self.get_logger().info(self.subscribers_text(*self.matched_subscribers())
+                                       + ' matched: starting the motion')
         elapsed_ns = now.nanoseconds - self.start_ns
         due = (elapsed_ns * self._rate_fraction.numerator
                // (1_000_000_000 * self._rate_fraction.denominator))
