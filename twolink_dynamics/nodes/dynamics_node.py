@@ -86,6 +86,7 @@ class DynamicsNode(Node):
 
         self.model = None
         self.description_error = ''
+        self._description_text = None
         self.integrity = InputIntegrity()
         self.middleware_lost = 0
         self.publisher_conflict = False
@@ -151,7 +152,7 @@ class DynamicsNode(Node):
     def on_robot_description(self, msg: String):
         """Build the model from the first usable URDF on the topic, then open the input."""
         if self.model is not None:
-            if msg.data != getattr(self, '_description_text', None):
+            if msg.data != self._description_text:
                 self.get_logger().warning(
                     'a new robot_description arrived; it is not used: restart the node to '
                     'compute with it')
@@ -218,10 +219,10 @@ class DynamicsNode(Node):
             f'{self.subscription.topic_name} with {self.model.describe()}')
 
     # Input -----------------------------------------------------------------------------------
-    def publisher_names(self):
-        """Return the nodes that publish our input topic, as 'namespace/name' strings."""
-        return sorted(f'{i.node_namespace.rstrip("/")}/{i.node_name}'
-                      for i in self.get_publishers_info_by_topic(self.subscription.topic_name))
+    def publisher_names(self, topic=None):
+        """Return the nodes that publish ``topic`` (default: our input) as 'ns/name' strings."""
+        infos = self.get_publishers_info_by_topic(topic or self.subscription.topic_name)
+        return sorted(f'{i.node_namespace.rstrip("/")}/{i.node_name}' for i in infos)
 
     def check_single_publisher(self) -> bool:
         """
@@ -276,8 +277,7 @@ class DynamicsNode(Node):
 
     def rival_publishers(self, topic):
         """Return the other nodes that publish ``topic`` (our output); log when that starts."""
-        infos = self.get_publishers_info_by_topic(topic)
-        rivals = sorted(f'{i.node_namespace.rstrip("/")}/{i.node_name}' for i in infos)
+        rivals = self.publisher_names(topic)
         if self.get_fully_qualified_name() in rivals:
             rivals.remove(self.get_fully_qualified_name())
         if rivals and not self._rivals_reported:
