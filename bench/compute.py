@@ -1,7 +1,5 @@
 """Compute benchmarks: the ACC/CENT/COR/GRV/TOTAL split, one sample and a batch."""
 
-import os
-import sys
 import time
 import timeit
 
@@ -9,11 +7,7 @@ import numpy as np
 
 from twolink_dynamics.model.robot_params import RobotParams
 from twolink_dynamics.model.torque_split import torque_split, torque_split_one
-
-# The Pinocchio model is the tests' own reference (test/pinocchio_reference.py).
-TEST_DIR = os.path.join(os.path.dirname(os.path.dirname(os.path.abspath(__file__))), 'test')
-if TEST_DIR not in sys.path:
-    sys.path.append(TEST_DIR)
+from twolink_dynamics.tools.write_urdf import paper_arm_urdf
 
 
 def random_states(n, seed=1):
@@ -27,8 +21,9 @@ def random_states(n, seed=1):
 def make_pinocchio_split(params):
     """Return the split from Pinocchio's Python API: five calls per state."""
     import pinocchio as pin
-    from pinocchio_reference import pinocchio_model
-    model = pinocchio_model(params)
+    # The paper arm's URDF, as write_urdf makes config/paper_arm.urdf; z0 of (2.1) points down.
+    model = pin.buildModelFromXML(paper_arm_urdf(params))
+    model.gravity.linear = np.array([0.0, 0.0, -params.g])
     data = model.createData()
     zero = np.zeros(2)
     e1 = np.array([1.0, 0.0])
@@ -36,7 +31,9 @@ def make_pinocchio_split(params):
     rnea = pin.rnea
     gravity_fn = pin.computeGeneralizedGravity
 
-    def split(q, qd, qdd):
+    def split(angles, qd, qdd):
+        # The URDF's joints are continuous: Pinocchio's configuration is (cos, sin) per joint.
+        q = np.array([np.cos(angles[0]), np.sin(angles[0]), np.cos(angles[1]), np.sin(angles[1])])
         grv = gravity_fn(model, data, q).copy()
         acc = rnea(model, data, q, zero, qdd) - grv
         velocity = rnea(model, data, q, qd, zero) - grv

@@ -52,10 +52,3 @@ PAPER_CASES = {case.name: case for case in (
 PAPER_PEAK_SPEED_DEG = 30.0
 PAPER_AVERAGE_SPEED_DEG = 15.0
 
-
-def paper_case(name: str) -> PaperCase:
-    """Return the paper case ``name``, or raise KeyError listing the known ones."""
-    try:
-        return PAPER_CASES[name]
-    except KeyError:
-        raise KeyError(f'unknown paper case {name!r}; known: {", ".join(PAPER_CASES)}') from None

@@ -30,5 +30,4 @@ def qos_to_yaml(profiles):
 
 
 def _policy(value):
-    name = value.name.lower()
-    return name if name != 'best_effort' else 'best_effort'
+    return value.name.lower()
