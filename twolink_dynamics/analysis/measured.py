@@ -12,6 +12,7 @@ import numpy as np
 
 from ..bag.reader import BagReader
 from ..bag.typestore import BagError
+from ..interface import joint_columns, JointOrderError, stamp_to_ns
 from ..model.torque_split import PARTS, torque_split
 
 DIFFERENTIATORS = ('savgol', 'backward')
@@ -50,19 +51,18 @@ def load_joint_states(path, topic='/joint_states', joint_names=('joint1', 'joint
         rows = []
         for message in reader.messages([full]):
             msg = message.msg
-            index = {name: i for i, name in enumerate(msg.name)}
-            missing = [j for j in joint_names if j not in index]
-            if missing:
-                raise BagError(f'{topic} in {path}: message at {message.timestamp_ns} ns '
-                               f'lacks joint(s) {missing} (has {list(msg.name)})')
+            try:
+                cols = joint_columns(msg.name, joint_names)
+            except JointOrderError as exc:
+                raise BagError(f'{topic} in {path}: message at {message.timestamp_ns} ns: '
+                               f'{exc}') from None
             for field in ('position', 'velocity', 'effort'):
                 if len(getattr(msg, field)) != len(msg.name):
                     raise BagError(f'{topic} in {path}: message at {message.timestamp_ns} ns '
                                    f'has {len(getattr(msg, field))} {field} values for '
                                    f'{len(msg.name)} joints (position, velocity and effort '
                                    'are needed)')
-            cols = [index[j] for j in joint_names]
-            stamp = msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec
+            stamp = stamp_to_ns(msg.header.stamp)
             rows.append((stamp, msg.position[cols], msg.velocity[cols], msg.effort[cols]))
     if len(rows) < 3:
         raise BagError(f'{topic} in {path} has {len(rows)} messages; at least 3 are needed')

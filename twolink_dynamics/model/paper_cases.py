@@ -51,4 +51,3 @@ PAPER_CASES = {case.name: case for case in (
 #: Peak and average joint speed of the paper's runs [deg/s].
 PAPER_PEAK_SPEED_DEG = 30.0
 PAPER_AVERAGE_SPEED_DEG = 15.0
-

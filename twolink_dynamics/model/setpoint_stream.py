@@ -10,6 +10,8 @@ A stamp that goes backwards, or a gap longer than ``max_gap``, starts a new stre
 import math
 from typing import NamedTuple, Optional, Sequence
 
+from ..interface import joint_columns, JointOrderError
+
 #: Reasons a sample is rejected; each is counted separately.
 REJECT_REASONS = (
     'missing_joint', 'duplicate_name', 'length_mismatch', 'missing_position',
@@ -39,16 +41,10 @@ class JointSample(NamedTuple):
 
 def joint_indices(names: Sequence[str], joint_names: Sequence[str]):
     """Index in ``names`` of every configured joint; extra names are ignored."""
-    index = {}
-    for i, name in enumerate(names):
-        if name in index:
-            raise Rejected('duplicate_name', f'joint name {name!r} appears more than once')
-        index[name] = i
-    missing = [j for j in joint_names if j not in index]
-    if missing:
-        raise Rejected('missing_joint',
-                       f'message lacks joint(s) {missing}; it names {list(names)}')
-    return [index[j] for j in joint_names]
+    try:
+        return joint_columns(names, joint_names)
+    except JointOrderError as exc:
+        raise Rejected(exc.reason, str(exc)) from None
 
 
 def pick(values: Sequence[float], indices, field: str, n_names: int):

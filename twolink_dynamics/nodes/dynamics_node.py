@@ -13,6 +13,7 @@ from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray, String
 from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
 
+from ..interface import PART_TOPICS, SETPOINT_TOPIC, SETPOINT_TRAJECTORY_TOPIC, stamp_to_ns
 from ..model.input_integrity import InputIntegrity
 from ..model.setpoint_stream import check_limits, REJECT_REASONS, Rejected, SetpointStream
 from ..model.torque_split import PARTS
@@ -20,15 +21,10 @@ from ..ros.node_main import EXECUTORS, run_node
 from ..ros.params import declare, declare_joint_limits, joint_limits, ParameterError
 from ..ros.qos import DIAGNOSTICS_QOS, STREAM_QOS
 from ..ros.robot_model import declare_robot_choice, ROBOT_DESCRIPTION_QOS, urdf_model
-from ..ros.stamps import stamp_to_ns
 from ..ros.throttled_log import ThrottledLog
 
 INPUTS = ('joint_states', 'joint_trajectory')
 INF = float('inf')
-FEEDFORWARD_TOPIC = 'feedforward_effort'
-#: Topic of each part; TOTAL is feedforward_effort itself.
-PART_TOPICS = {part: FEEDFORWARD_TOPIC if part == 'total' else f'{FEEDFORWARD_TOPIC}/{part}'
-               for part in PARTS}
 
 
 #: At most this many queued setpoints are taken in one callback (see on_input).
@@ -115,8 +111,8 @@ class DynamicsNode(Node):
             if self.trajectory_topic else None)
         self.diagnostics_publisher = self.create_publisher(
             DiagnosticArray, '/diagnostics', DIAGNOSTICS_QOS)
-        self.input_topic = ('joint_setpoints' if self.input == 'joint_states'
-                            else 'joint_setpoint_trajectory')
+        self.input_topic = (SETPOINT_TOPIC if self.input == 'joint_states'
+                            else SETPOINT_TRAJECTORY_TOPIC)
         self.subscription = None
         self.diagnostics_timer = self.create_timer(period, self.publish_diagnostics)
         self.description_subscription = None

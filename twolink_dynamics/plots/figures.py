@@ -29,6 +29,7 @@ from ..bag.completeness import partial_line  # noqa: E402
 from ..bag.reader import BagReader  # noqa: E402
 from ..bag.typestore import BagError  # noqa: E402
 from ..bag.writer import is_bag_dir  # noqa: E402
+from ..interface import stamp_to_ns  # noqa: E402
 from ..model.paper_cases import PAPER_CASES  # noqa: E402
 from ..model.torque_split import PART_LABELS, PARTS  # noqa: E402
 
@@ -113,7 +114,7 @@ class RunData(NamedTuple):
 
 
 def _stamp_ns(msg):
-    return int(msg.header.stamp.sec) * 1_000_000_000 + int(msg.header.stamp.nanosec)
+    return stamp_to_ns(msg.header.stamp)
 
 
 def _by_name(names, values, joint_names):

@@ -101,7 +101,8 @@ def _obs_speed(runs):
         duration = run.t[-1] - run.t[0] if len(run.t) > 1 else math.nan
         average = math.degrees(abs(run.q[-1, j] - run.q[0, j])) / duration
         quantities.append(f'{case} {peak:.3g}/{average:.3g}')
-        ok = ok and abs(peak - PAPER_PEAK_SPEED_DEG) <= 0.3 and abs(average - PAPER_AVERAGE_SPEED_DEG) <= 0.15
+        ok = (ok and abs(peak - PAPER_PEAK_SPEED_DEG) <= 0.3
+              and abs(average - PAPER_AVERAGE_SPEED_DEG) <= 0.15)
     return [Observation('Figs. 7-9 (all runs)',
                         'the moving joint peaks at 30 deg/s and averages 15 deg/s',
                         'peak/average deg/s: ' + ', '.join(quantities),

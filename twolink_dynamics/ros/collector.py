@@ -6,14 +6,15 @@ from sensor_msgs.msg import JointState
 from trajectory_msgs.msg import JointTrajectory
 
 from .qos import DIAGNOSTICS_QOS, STREAM_QOS
-from ..nodes.dynamics_node import PART_TOPICS
+from ..interface import (
+    DIAGNOSTICS_TOPIC, PART_TOPICS, SETPOINT_TOPIC, SETPOINT_TRAJECTORY_TOPIC)
 
 #: Every topic of one run and its message type.
 RUN_TOPICS = {
-    'joint_setpoints': JointState,
-    'joint_setpoint_trajectory': JointTrajectory,
+    SETPOINT_TOPIC: JointState,
+    SETPOINT_TRAJECTORY_TOPIC: JointTrajectory,
     **{topic: JointState for topic in PART_TOPICS.values()},
-    '/diagnostics': DiagnosticArray,
+    DIAGNOSTICS_TOPIC: DiagnosticArray,
 }
 
 
@@ -26,7 +27,7 @@ class Collector(Node):
         self.messages = {topic: [] for topic in topics}
         self.subscriptions_by_topic = {}
         for topic, msg_type in topics.items():
-            profile = DIAGNOSTICS_QOS if topic == '/diagnostics' else (qos or STREAM_QOS)
+            profile = DIAGNOSTICS_QOS if topic == DIAGNOSTICS_TOPIC else (qos or STREAM_QOS)
             self.subscriptions_by_topic[topic] = self.create_subscription(
                 msg_type, topic, self._keeper(topic), profile)
 

@@ -2,12 +2,12 @@
 
 from builtin_interfaces.msg import Time
 
+from ..interface import ns_to_sec_nanosec, stamp_to_ns
 
-def stamp_to_ns(stamp) -> int:
-    """Return a builtin_interfaces Time or Duration as integer nanoseconds."""
-    return stamp.sec * 1_000_000_000 + stamp.nanosec
+__all__ = ['ns_to_time', 'stamp_to_ns']
 
 
 def ns_to_time(ns: int) -> Time:
     """Return integer nanoseconds as a builtin_interfaces/Time."""
-    return Time(sec=ns // 1_000_000_000, nanosec=ns % 1_000_000_000)
+    sec, nanosec = ns_to_sec_nanosec(ns)
+    return Time(sec=sec, nanosec=nanosec)
