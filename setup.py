@@ -22,6 +22,8 @@ setup(
     name=PACKAGE,
     version='0.1.0',
     packages=find_packages(exclude=['test', 'test.*', 'bench', 'bench.*']),
+    # The nodes' parameter descriptions (parameter_schema.py reads them next to the code).
+    package_data={PACKAGE: ['parameters/*.yaml']},
     data_files=[
         ('share/ament_index/resource_index/packages', ['resource/' + PACKAGE]),
         ('share/' + PACKAGE, ['package.xml', 'README.md']),
@@ -51,6 +53,8 @@ setup(
             'plot_bags = twolink_dynamics.tools.plot_bags:main',
             'report = twolink_dynamics.tools.report:main',
             'write_urdf = twolink_dynamics.tools.write_urdf:main',
+            'trajectory_annotator = twolink_dynamics.nodes.trajectory_annotator:main',
+            'annotate_trajectory = twolink_dynamics.tools.annotate_trajectory:main',
         ],
     },
 )

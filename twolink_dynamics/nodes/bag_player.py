@@ -15,8 +15,8 @@ from rosgraph_msgs.msg import Clock
 from ..bag.reader import BagReader
 from ..bag.typestore import BagError
 from ..ros.message_types import message_class
-from ..ros.node_main import EXECUTORS, run_node
-from ..ros.params import declare, ParameterError
+from ..ros.node_main import run_node
+from ..ros.params import declare_parameters, ParameterError
 from ..ros.qos import STREAM_DEPTH
 from ..ros.stamps import ns_to_time
 
@@ -44,24 +44,16 @@ class BagPlayer(Node):
 
     def __init__(self):
         super().__init__(self.NODE_NAME)
-        path = declare(self, 'bag', '', 'bag directory (or .mcap/.db3 file) to play')
-        self.rate = declare(self, 'rate', 1.0, 'playback speed factor', 1e-3, 1e3)
-        self.loop = declare(self, 'loop', False, 'start over at the end, until stopped')
-        self.start_offset = declare(self, 'start_offset', 0.0,
-                                    "skip this much of the bag's start [s]", 0.0, 1e9)
-        wanted = declare(self, 'topics', [''], 'topics to play (default: all)')
-        self.publish_clock = declare(self, 'clock', False,
-                                     "publish /clock with the bag's time (for use_sim_time)")
-        self.wait_for_subscribers = declare(
-            self, 'wait_for_subscribers', 0, 'start once every played topic has this many '
-            'matched subscriptions', 0, 1000)
-        self.subscriber_timeout = declare(self, 'subscriber_timeout', 30.0,
-                                          'give up waiting for subscribers after [s]',
-                                          0.0, 3600.0)
-        self.executor_kind = declare(self, 'executor', 'single_threaded',
-                                     f'executor to spin with: one of {EXECUTORS}')
-        if not path:
-            raise ParameterError("parameter 'bag' must name a bag")
+        parameters = declare_parameters(self)
+        path = parameters['bag']
+        self.rate = parameters['rate']
+        self.loop = parameters['loop']
+        self.start_offset = parameters['start_offset']
+        wanted = parameters['topics']
+        self.publish_clock = parameters['clock']
+        self.wait_for_subscribers = parameters['wait_for_subscribers']
+        self.subscriber_timeout = parameters['subscriber_timeout']
+        self.executor_kind = parameters['executor']
         try:
             self.reader = BagReader(path)
         except BagError as exc:

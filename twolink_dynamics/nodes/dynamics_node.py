@@ -17,13 +17,12 @@ from ..interface import PART_TOPICS, SETPOINT_TOPIC, SETPOINT_TRAJECTORY_TOPIC, 
 from ..model.input_integrity import InputIntegrity
 from ..model.setpoint_stream import check_limits, REJECT_REASONS, Rejected, SetpointStream
 from ..model.torque_split import PARTS
-from ..ros.node_main import EXECUTORS, run_node
-from ..ros.params import declare, declare_joint_limits, joint_limits, ParameterError
+from ..ros.node_main import run_node
+from ..ros.params import declare_parameters, joint_limits, ParameterError
 from ..ros.qos import DIAGNOSTICS_QOS, STREAM_QOS
 from ..ros.robot_model import declare_robot_choice, ROBOT_DESCRIPTION_QOS, urdf_model
 from ..ros.throttled_log import ThrottledLog
 
-INPUTS = ('joint_states', 'joint_trajectory')
 INF = float('inf')
 
 
@@ -43,42 +42,19 @@ class DynamicsNode(Node):
 
     def __init__(self):
         super().__init__(self.NODE_NAME)
+        parameters = declare_parameters(self)
         self.robot_choice = declare_robot_choice(self)
-        self.input = declare(self, 'input', 'joint_states',
-                             f'which setpoint topic to use: one of {INPUTS}')
-        if self.input not in INPUTS:
-            raise ParameterError(f"parameter 'input' must be one of {INPUTS}, got "
-                                 f'{self.input!r}')
-        self.max_gap = declare(self, 'max_gap', 0.5,
-                               'a stamp gap longer than this [s] starts a new stream', 1e-6,
-                               1e6)
-        self.command_topic = declare(
-            self, 'effort_command_topic', '',
-            'if set, also publish TOTAL as std_msgs/Float64MultiArray in joint order here')
-        self.trajectory_topic = declare(
-            self, 'trajectory_output_topic', '',
-            'if set, also publish each sample as trajectory_msgs/JointTrajectory (one point: '
-            'positions, velocities, accelerations, effort = TOTAL) here')
-        period = declare(self, 'diagnostics_period', 1.0,
-                         'period of the /diagnostics report [s]', 0.01, 3600.0)
-        log_period = declare(self, 'error_log_period', 1.0,
-                             'at most one error line per reason and period [s]', 0.0, 3600.0)
-        self.executor_kind = declare(self, 'executor', 'single_threaded',
-                                     f'executor to spin with: one of {EXECUTORS}')
-        self.wait_for_subscribers = declare(
-            self, 'wait_for_subscribers', 1, 'subscribe to the setpoint input only once '
-            'feedforward_effort (and the command/trajectory outputs, if set) has this many '
-            'matched subscriptions', 0, 1000)
-        self.wait_for_part_subscribers = declare(
-            self, 'wait_for_part_subscribers', 0, 'and once each of the four part topics has '
-            'this many', 0, 1000)
-
-        self._max_acceleration = declare_joint_limits(
-            self, 'max_acceleration', 'reject a setpoint whose |acceleration| is over this '
-            '[rad/s^2 or m/s^2]: one value for all joints or one per joint')
-        self._effort_limits = declare_joint_limits(
-            self, 'effort_limits', 'reject a setpoint whose |TOTAL| is over this [N m or N]: '
-            'one value for all joints or one per joint')
+        self.input = parameters['input']
+        self.max_gap = parameters['max_gap']
+        self.command_topic = parameters['effort_command_topic']
+        self.trajectory_topic = parameters['trajectory_output_topic']
+        period = parameters['diagnostics_period']
+        log_period = parameters['error_log_period']
+        self.executor_kind = parameters['executor']
+        self.wait_for_subscribers = parameters['wait_for_subscribers']
+        self.wait_for_part_subscribers = parameters['wait_for_part_subscribers']
+        self._max_acceleration = parameters['max_acceleration']
+        self._effort_limits = parameters['effort_limits']
 
         self.model = None
         self.description_error = ''

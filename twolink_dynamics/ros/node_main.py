@@ -79,7 +79,13 @@ def run_node(node_class, args=None):
         return 2
     node = None
     try:
-        node, executor = _create(node_class, args)
+        try:
+            node, executor = _create(node_class, args)
+        except (KeyboardInterrupt, ExternalShutdownException, _rclpy.RCLError):
+            # SIGINT/SIGTERM while the node was being made: stop without a traceback.
+            if rclpy.ok():
+                raise
+            return 0
         if node is None:
             return 2
         done = getattr(node, 'done', None)

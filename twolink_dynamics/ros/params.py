@@ -9,7 +9,8 @@ from rclpy.exceptions import (InvalidParameterTypeException, InvalidParameterVal
 from rclpy.parameter import Parameter
 
 from .parameter_sources import RequestedParameters, same_value, value_kind
-from ..model.robot_params import PARAMETER_DOCS, RobotParams, RobotParamsError
+from ..model.robot_params import RobotParams, RobotParamsError
+from ..parameter_schema import group_schema, node_schema, ParameterSpec
 
 #: Default values of the robot parameters (config/paper_robot.yaml, an assumption).
 ROBOT_DEFAULTS = RobotParams().as_dict()
@@ -79,23 +80,44 @@ def declare(node, name, default, description, low=None, high=None, read_only=Tru
     return value
 
 
-def declare_robot_params(node, audit=False, allow=None) -> RobotParams:
+def declare_spec(node, spec: ParameterSpec):
+    """Declare one described parameter (or read it, if declared already); validate it."""
+    if node.has_parameter(spec.name):
+        try:
+            return node.get_parameter(spec.name).value
+        except ParameterUninitializedException:
+            return None
+    default = (Parameter.Type[spec.kind.upper()] if spec.default is None
+               else spec.default)
+    bounds = spec.bounds or (None, None)
+    value = declare(node, spec.name, default, spec.description, *bounds)
+    problem = spec.problem(value)
+    if problem:
+        raise ParameterError(f'parameter {spec.name!r} {problem}')
+    return value
+
+
+def declare_parameters(node) -> dict:
+    """Declare every parameter of ``parameters/<node.NODE_NAME>.yaml``; return name -> value."""
+    return {name: declare_spec(node, spec)
+            for name, spec in node_schema(node.NODE_NAME).items()}
+
+
+def declare_group(node, group: str) -> dict:
+    """Declare the parameters of ``group`` (parameters/groups.yaml); return name -> value."""
+    return {name: declare_spec(node, spec) for name, spec in group_schema(group).items()}
+
+
+def robot_params(node, values: dict, audit=False, allow=False) -> RobotParams:
     """
-    Declare the robot parameters (m1, m2, d1, a2, g, link-1 inertia, payload); validate them.
+    Build the paper arm's RobotParams from declared ``values``; validate them.
 
     With ``audit``, the physical-consistency check of model/inertia_audit.py runs first and
-    refuses impossible bodies, unless ``allow`` (by default the parameter
-    ``allow_nonphysical_inertia``) is true (then it warns).
+    refuses impossible bodies, unless ``allow`` is true (then it warns).
     """
-    values = {}
-    for name, doc in PARAMETER_DOCS.items():
-        values[name] = declare(node, name, ROBOT_DEFAULTS[name], doc, -1e9, 1e9)
+    values = {name: values[name] for name in ROBOT_DEFAULTS}
     if audit:
         from ..model.inertia_audit import audit_robot
-        if allow is None:
-            allow = declare(node, 'allow_nonphysical_inertia', False,
-                            'accept robot parameters the inertia audit finds physically '
-                            'impossible (with a warning)')
         result = audit_robot(values)
         if not result.ok:
             suspects = [n for n in ('m1', 'm2', 'd1', 'a2') if not values[n] > 0.0] + [

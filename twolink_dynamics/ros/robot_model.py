@@ -9,10 +9,9 @@ the paper's closed form from the robot parameters m1, m2, d1, a2, g, ...
 
 from typing import NamedTuple, Optional
 
-from rclpy.parameter import Parameter
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
-from .params import declare, declare_robot_params, ParameterError
+from .params import declare_group, ParameterError, robot_params
 from ..model.dynamics_model import DynamicsModel, PaperArmModel
 from ..model.urdf_audit import audit_urdf
 from ..model.urdf_model import RobotDescriptionError, UrdfChainModel
@@ -38,31 +37,19 @@ class RobotChoice(NamedTuple):
 
 def declare_robot_choice(node) -> RobotChoice:
     """Declare the robot parameters and build the model they name (or say which topic)."""
-    path = declare(node, 'robot_description_file', '', 'URDF file of the robot; empty: not '
-                   'used')
-    text = declare(node, 'robot_description', '', 'URDF text of the robot (as '
-                   'robot_state_publisher takes it); empty: not used')
-    topic = declare(node, 'robot_description_topic', '', 'std_msgs/String topic with the '
-                    'URDF (transient local, e.g. /robot_description); empty: not used')
+    values = declare_group(node, 'robot_model')
+    path, text, topic = (values[name] for name in (
+        'robot_description_file', 'robot_description', 'robot_description_topic'))
     given = [name for name, value in (('robot_description_file', path),
                                       ('robot_description', text),
                                       ('robot_description_topic', topic)) if value]
     if len(given) > 1:
         raise ParameterError(f'set at most one of robot_description_file, robot_description '
                              f'and robot_description_topic, got {", ".join(given)}')
-    joint_names = declare(node, 'joint_names', Parameter.Type.STRING_ARRAY,
-                          'joints to compute, in the order of the outputs; default: '
-                          "joint1, joint2 for the paper arm, the URDF's movable non-mimic "
-                          'joints in tree order for a URDF')
-    locked = declare(node, 'locked_positions', Parameter.Type.DOUBLE_ARRAY,
-                     'URDF: positions of the movable joints not in joint_names, in tree '
-                     'order [rad or m]; default: all 0')
-    gravity = declare(node, 'gravity', Parameter.Type.DOUBLE_ARRAY,
-                      "URDF: gravity in the URDF's root frame [m/s^2]; default (0, 0, -9.81)")
-    allow = declare(node, 'allow_nonphysical_inertia', False,
-                    'accept inertial parameters the inertia audit finds physically '
-                    'impossible (with a warning)')
-    robot = declare_robot_params(node, audit=not given, allow=allow)
+    joint_names, locked, gravity = (values[name] for name in (
+        'joint_names', 'locked_positions', 'gravity'))
+    allow = values['allow_nonphysical_inertia']
+    robot = robot_params(node, values, audit=not given, allow=allow)
     joint_names = None if joint_names is None else list(joint_names)
     locked = None if locked is None else list(locked)
     gravity = None if gravity is None else list(gravity)

@@ -1,0 +1,73 @@
+"""The nodes' parameter descriptions (parameters/*.yaml): validators, refusals, the docs."""
+
+import pytest
+
+from twolink_dynamics.node_parameters import PACKAGE_PARAMETERS
+from twolink_dynamics.parameter_schema import (
+    _spec, described_nodes, node_schema, ParameterSpec, SchemaError)
+from twolink_dynamics.tools import parameter_docs
+
+
+def spec(kind, validation, default=None):
+    """Return a described parameter of ``kind`` with ``validation``."""
+    return ParameterSpec('p', kind, default, 'text', validation)
+
+
+@pytest.mark.parametrize('kind, validation, good, bad, says', [
+    ('string', {'one_of<>': [['a', 'b']]}, 'a', 'c', "one of ['a', 'b']"),
+    ('string', {'not_empty<>': None}, 'x', '', 'must not be empty'),
+    ('string_array', {'not_empty<>': None}, ['x'], ['x', ''], 'empty value'),
+    ('string_array', {'unique<>': None}, ['a', 'b'], ['a', 'a'], 'distinct'),
+    ('double_array', {'fixed_size<>': [3]}, [0.0, 0.0, -9.8], [0.0, 9.8], 'exactly 3'),
+    ('double_array', {'lower_element_bounds<>': [0.0]}, [0.0, float('inf')], [1.0, -1.0],
+     '>= 0.0'),
+    ('double', {}, 1.0, float('nan'), 'finite'),
+])
+def test_each_validator_passes_good_values_and_names_the_rule_for_bad_ones(
+        kind, validation, good, bad, says):
+    """A validator accepts the good value and names its rule for the bad one."""
+    rule = spec(kind, validation)
+    assert rule.problem(good) is None
+    assert says in rule.problem(bad)
+
+
+@pytest.mark.parametrize('entry', [
+    {'type': 'float', 'description': 'x'},
+    {'type': 'int', 'description': 'x', 'validation': {'positive<>': None}},
+    {'type': 'int', 'description': 'x', 'default': 1},
+    {'type': 'int'},
+    {'type': 'string', 'description': 'x', 'default_value': 'c',
+     'validation': {'one_of<>': [['a', 'b']]}},
+])
+def test_a_malformed_description_is_refused(entry):
+    """An unknown type or validator, a misspelt key, no description, a bad default."""
+    with pytest.raises(SchemaError):
+        _spec('p', entry, 'test')
+
+
+@pytest.mark.parametrize('node_name', described_nodes())
+def test_every_description_loads_and_lists_what_the_node_declares(node_name):
+    """Each file loads, and names what the node declares."""
+    # test_parameter_sources checks PACKAGE_PARAMETERS against the running nodes.
+    assert set(node_schema(node_name)) == set(PACKAGE_PARAMETERS[node_name])
+
+
+def test_the_parameter_docs_are_written_from_the_descriptions():
+    """docs/parameters.md is what parameter_docs writes from the files."""
+    assert parameter_docs.main(['--check']) == 0, (
+        'docs/parameters.md is out of date: python -m twolink_dynamics.tools.parameter_docs')
+
+
+@pytest.mark.ros
+@pytest.mark.parametrize('module, args, named', [
+    ('dynamics_node', ['-p', 'input:=joint_stats'], "'input' must be one of"),
+    ('dynamics_node', ['-p', 'robot_description_file:=config/paper_arm.urdf',
+                       '-p', 'gravity:=[0.0, 9.8]'], "'gravity' needs exactly 3 values"),
+    ('dynamics_node', ['-p', 'effort_limits:=[-5.0]'], "'effort_limits' needs every value"),
+    ('dynamics_node', ['-p', 'joint_names:=[joint1, joint1]'], "'joint_names' must hold"),
+    ('dynamics_node', ['-p', 'executor:=multi_threaded'], "'executor' must be one of"),
+    ('bag_player', [], "'bag' must not be empty"),
+])
+def test_a_node_refuses_a_value_against_its_description(ros_graph, module, args, named):
+    """A real node process exits 2 with one line naming the rule the value breaks."""
+    ros_graph.assert_refuses(module, ['--ros-args', *args], named)
