@@ -21,13 +21,13 @@ from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPo
 from std_msgs.msg import String
 from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
 
+from ..interface import ns_to_sec_nanosec, stamp_to_ns
 from ..model.trajectory_annotation import (annotate, REASONS, trajectory_arrays,
                                            TrajectoryRejected)
-from ..ros.node_main import EXECUTORS, run_node
-from ..ros.params import declare, ParameterError
+from ..ros.node_main import run_node
+from ..ros.params import declare_parameters, ParameterError
 from ..ros.qos import DIAGNOSTICS_QOS
 from ..ros.robot_model import declare_robot_choice, ROBOT_DESCRIPTION_QOS, urdf_model
-from ..ros.stamps import stamp_to_ns
 from ..ros.throttled_log import ThrottledLog
 
 #: The parts published besides TOTAL, each on ~/<part>.
@@ -42,11 +42,6 @@ TRAJECTORY_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=10,
 MIN_RESAMPLE_PERIOD = 1e-4
 
 
-def duration_ns(duration) -> int:
-    """Return a builtin_interfaces/Duration as integer nanoseconds."""
-    return duration.sec * 1_000_000_000 + duration.nanosec
-
-
 def trajectory_message(header, annotation, effort) -> JointTrajectory:
     """Build the JointTrajectory of ``annotation`` with ``effort`` (N, n) at its points."""
     msg = JointTrajectory(header=header, joint_names=list(annotation.joint_names))
@@ -57,9 +52,9 @@ def trajectory_message(header, annotation, effort) -> JointTrajectory:
     efforts = effort.tolist()
     points = []
     for k, t in enumerate(annotation.times_ns.tolist()):
+        sec, nanosec = ns_to_sec_nanosec(t)
         point = JointTrajectoryPoint(positions=positions[k], effort=efforts[k],
-                                     time_from_start=Duration(sec=t // 1_000_000_000,
-                                                              nanosec=t % 1_000_000_000))
+                                     time_from_start=Duration(sec=sec, nanosec=nanosec))
         if velocities is not None:
             point.velocities = velocities[k]
         if accelerations is not None:
@@ -76,35 +71,19 @@ class TrajectoryAnnotator(Node):
 
     def __init__(self):
         super().__init__(self.NODE_NAME)
+        parameters = declare_parameters(self)
         self.robot_choice = declare_robot_choice(self)
-        self.input_topic = declare(self, 'input_topic', 'planned_trajectory',
-                                   'JointTrajectory topic to annotate (e.g. from a planner)')
-        self.output_topic = declare(
-            self, 'output_topic', '/joint_trajectory_controller/joint_trajectory',
-            'where the annotated trajectory (effort = TOTAL) goes: the JTC topic')
-        for name, topic in (('input_topic', self.input_topic),
-                            ('output_topic', self.output_topic)):
-            if not topic:
-                raise ParameterError(f'parameter {name!r} must name a topic, got an empty '
-                                     'string')
-        self.resample_period = declare(
-            self, 'resample_period', 0.0, "publish JTC's path of the input sampled every "
-            'this many seconds from the first point (and the last point) [s]; 0: keep the '
-            "input's points", 0.0, 3600.0)
+        self.input_topic = parameters['input_topic']
+        self.output_topic = parameters['output_topic']
+        self.resample_period = parameters['resample_period']
         if 0.0 < self.resample_period < MIN_RESAMPLE_PERIOD:
             raise ParameterError(f"parameter 'resample_period' must be 0 or at least "
                                  f'{MIN_RESAMPLE_PERIOD} s, got {self.resample_period}')
-        max_error = declare(
-            self, 'max_effort_error', 0.0, 'refuse a trajectory whose linear effort between '
-            "points is further than this from the exact feedforward on JTC's path [N m]; "
-            '0: no limit', 0.0, 1e9)
+        max_error = parameters['max_effort_error']
         self.max_effort_error = max_error if max_error > 0.0 else math.inf
-        period = declare(self, 'diagnostics_period', 1.0,
-                         'period of the /diagnostics report [s]', 0.01, 3600.0)
-        log_period = declare(self, 'error_log_period', 1.0,
-                             'at most one error line per reason and period [s]', 0.0, 3600.0)
-        self.executor_kind = declare(self, 'executor', 'single_threaded',
-                                     f'executor to spin with: one of {EXECUTORS}')
+        period = parameters['diagnostics_period']
+        log_period = parameters['error_log_period']
+        self.executor_kind = parameters['executor']
 
         self.model = None
         self.description_error = ''
@@ -169,7 +148,7 @@ class TrajectoryAnnotator(Node):
         points = msg.points
         try:
             arrays = trajectory_arrays(
-                msg.joint_names, [duration_ns(p.time_from_start) for p in points],
+                msg.joint_names, [stamp_to_ns(p.time_from_start) for p in points],
                 [p.positions for p in points], [p.velocities for p in points],
                 [p.accelerations for p in points], self.model.joint_names)
             annotation = annotate(arrays, self.model, self.resample_period,

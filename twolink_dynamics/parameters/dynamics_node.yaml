@@ -1,6 +1,6 @@
 # dynamics_node's parameters, in generate_parameter_library's layout; `include` names the
 # groups of groups.yaml it also takes. twolink_dynamics/parameter_schema.py reads it.
-include: [robot_model, executor]
+include: [robot_model, diagnostics, executor]
 dynamics_node:
   input:
     type: string
@@ -26,18 +26,6 @@ dynamics_node:
     description: >-
       if set, also publish each sample as trajectory_msgs/JointTrajectory (one point:
       positions, velocities, accelerations, effort = TOTAL) here
-  diagnostics_period:
-    type: double
-    default_value: 1.0
-    description: period of the /diagnostics report [s]
-    validation:
-      bounds<>: [0.01, 3600.0]
-  error_log_period:
-    type: double
-    default_value: 1.0
-    description: at most one error line per reason and period [s]
-    validation:
-      bounds<>: [0.0, 3600.0]
   wait_for_subscribers:
     type: int
     default_value: 1

@@ -96,6 +96,19 @@ robot_model:
     description: 'paper arm: payload position along y2 from the tip of link 2 [m]'
     validation:
       bounds<>: [-1.0e9, 1.0e9]
+diagnostics:
+  diagnostics_period:
+    type: double
+    default_value: 1.0
+    description: period of the /diagnostics report [s]
+    validation:
+      bounds<>: [0.01, 3600.0]
+  error_log_period:
+    type: double
+    default_value: 1.0
+    description: at most one error line per reason and period [s]
+    validation:
+      bounds<>: [0.0, 3600.0]
 executor:
   executor:
     type: string

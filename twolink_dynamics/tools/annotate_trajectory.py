@@ -18,6 +18,7 @@ import yaml
 
 from .cli import OneLineErrorParser
 from ..config_paths import robot_file
+from ..interface import ns_to_sec_nanosec
 from ..model.dynamics_model import PaperArmModel
 from ..model.robot_params import load_robot_params, RobotParamsError
 from ..model.trajectory_annotation import annotate, trajectory_arrays, TrajectoryRejected
@@ -111,7 +112,8 @@ def trajectory_yaml(header: dict, annotation, effort) -> str:
     for k, t in enumerate(annotation.times_ns.tolist()):
         point = {f: ([] if a is None else [float(v) for v in a[k]])
                  for f, a in columns.items()}
-        point['time_from_start'] = {'sec': t // 1_000_000_000, 'nanosec': t % 1_000_000_000}
+        sec, nanosec = ns_to_sec_nanosec(t)
+        point['time_from_start'] = {'sec': sec, 'nanosec': nanosec}
         points.append(point)
     msg = {'header': header, 'joint_names': list(annotation.joint_names), 'points': points}
     return yaml.safe_dump(msg, sort_keys=False, default_flow_style=None, width=1000)
