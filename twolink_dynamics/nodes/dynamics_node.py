@@ -10,7 +10,7 @@ from rclpy.event_handler import SubscriptionEventCallbacks
 from rclpy.exceptions import InvalidHandle
 from rclpy.node import Node
 from sensor_msgs.msg import JointState
-from std_msgs.msg import Float64MultiArray, String
+from std_msgs.msg import Float64MultiArray
 from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
 
 from ..interface import PART_TOPICS, SETPOINT_TOPIC, SETPOINT_TRAJECTORY_TOPIC, stamp_to_ns
@@ -18,9 +18,9 @@ from ..model.input_integrity import InputIntegrity
 from ..model.setpoint_stream import check_limits, REJECT_REASONS, Rejected, SetpointStream
 from ..model.torque_split import PARTS
 from ..ros.node_main import run_node
-from ..ros.params import declare_parameters, joint_limits, ParameterError
+from ..ros.params import declare_parameters, joint_limits
 from ..ros.qos import DIAGNOSTICS_QOS, STREAM_QOS
-from ..ros.robot_model import declare_robot_choice, ROBOT_DESCRIPTION_QOS, urdf_model
+from ..ros.robot_model import other_publishers, publisher_names, RobotModelSource
 from ..ros.throttled_log import ThrottledLog
 
 INF = float('inf')
@@ -43,7 +43,7 @@ class DynamicsNode(Node):
     def __init__(self):
         super().__init__(self.NODE_NAME)
         parameters = declare_parameters(self)
-        self.robot_choice = declare_robot_choice(self)
+        self.robot = RobotModelSource(self)
         self.input = parameters['input']
         self.max_gap = parameters['max_gap']
         self.command_topic = parameters['effort_command_topic']
@@ -57,8 +57,6 @@ class DynamicsNode(Node):
         self._effort_limits = parameters['effort_limits']
 
         self.model = None
-        self.description_error = ''
-        self._description_text = None
         self.integrity = InputIntegrity()
         self.middleware_lost = 0
         self.publisher_conflict = False
@@ -91,16 +89,7 @@ class DynamicsNode(Node):
                             else SETPOINT_TRAJECTORY_TOPIC)
         self.subscription = None
         self.diagnostics_timer = self.create_timer(period, self.publish_diagnostics)
-        self.description_subscription = None
-        if self.robot_choice.model is not None:
-            self.use_model(self.robot_choice.model)
-            self.start_input()
-        else:
-            self.description_subscription = self.create_subscription(
-                String, self.robot_choice.description_topic, self.on_robot_description,
-                ROBOT_DESCRIPTION_QOS)
-            self.get_logger().info(
-                f'waiting for the URDF on {self.description_subscription.topic_name}')
+        self.robot.start(self.use_model)
 
     def refresh_part_readers(self):
         """Read every part topic's matched subscription count from the middleware."""
@@ -120,24 +109,6 @@ class DynamicsNode(Node):
         self.model = model
         self.stream = SetpointStream(self.joint_names, self.max_gap)
         self._outputs = {part: JointState(name=self.joint_names) for part in PARTS}
-
-    def on_robot_description(self, msg: String):
-        """Build the model from the first usable URDF on the topic, then open the input."""
-        if self.model is not None:
-            if msg.data != self._description_text:
-                self.get_logger().warning(
-                    'a new robot_description arrived; it is not used: restart the node to '
-                    'compute with it')
-            return
-        try:
-            model = urdf_model(self, self.robot_choice, text=msg.data)
-            self.use_model(model)
-        except ParameterError as exc:
-            self.description_error = str(exc)
-            self.get_logger().error(f'[robot_description] {exc}')
-            return
-        self._description_text = msg.data
-        self.description_error = ''
         self.start_input()
 
     def start_input(self):
@@ -193,8 +164,7 @@ class DynamicsNode(Node):
     # Input -----------------------------------------------------------------------------------
     def publisher_names(self, topic=None):
         """Return the nodes that publish ``topic`` (default: our input) as 'ns/name' strings."""
-        infos = self.get_publishers_info_by_topic(topic or self.subscription.topic_name)
-        return sorted(f'{i.node_namespace.rstrip("/")}/{i.node_name}' for i in infos)
+        return publisher_names(self, topic or self.subscription.topic_name)
 
     def check_single_publisher(self) -> bool:
         """
@@ -249,9 +219,7 @@ class DynamicsNode(Node):
 
     def rival_publishers(self, topic):
         """Return the other nodes that publish ``topic`` (our output); log when that starts."""
-        rivals = self.publisher_names(topic)
-        if self.get_fully_qualified_name() in rivals:
-            rivals.remove(self.get_fully_qualified_name())
+        rivals = other_publishers(self, topic)
         if rivals and not self._rivals_reported:
             self.get_logger().error(
                 f'[feedforward_publishers] {", ".join(rivals)} also publish {topic}: a '
@@ -397,10 +365,8 @@ class DynamicsNode(Node):
         text = (f'{self.accepted} accepted, {rejected} rejected, {missed} missed, '
                 f'{rate:.1f} msg/s on {self.input_topic}')
         if self.model is None:
-            status.level = (DiagnosticStatus.ERROR if self.description_error
-                            else DiagnosticStatus.OK)
-            text = (f'waiting for the URDF on {self.description_subscription.topic_name}'
-                    + (f': {self.description_error}' if self.description_error else ''))
+            status.level = DiagnosticStatus.ERROR if self.robot.error else DiagnosticStatus.OK
+            text = self.robot.waiting_text()
         elif self.subscription is None:
             status.level = DiagnosticStatus.OK
             text += ' (waiting for subscribers)'

@@ -18,7 +18,6 @@ from builtin_interfaces.msg import Duration
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
-from std_msgs.msg import String
 from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
 
 from ..interface import ns_to_sec_nanosec, stamp_to_ns
@@ -27,7 +26,7 @@ from ..model.trajectory_annotation import (annotate, REASONS, trajectory_arrays,
 from ..ros.node_main import run_node
 from ..ros.params import declare_parameters, ParameterError
 from ..ros.qos import DIAGNOSTICS_QOS
-from ..ros.robot_model import declare_robot_choice, ROBOT_DESCRIPTION_QOS, urdf_model
+from ..ros.robot_model import other_publishers, RobotModelSource
 from ..ros.throttled_log import ThrottledLog
 
 #: The parts published besides TOTAL, each on ~/<part>.
@@ -72,7 +71,7 @@ class TrajectoryAnnotator(Node):
     def __init__(self):
         super().__init__(self.NODE_NAME)
         parameters = declare_parameters(self)
-        self.robot_choice = declare_robot_choice(self)
+        self.robot = RobotModelSource(self)
         self.input_topic = parameters['input_topic']
         self.output_topic = parameters['output_topic']
         self.resample_period = parameters['resample_period']
@@ -86,8 +85,6 @@ class TrajectoryAnnotator(Node):
         self.executor_kind = parameters['executor']
 
         self.model = None
-        self.description_error = ''
-        self._description_text = None
         self.errors = ThrottledLog(self.get_logger(), log_period)
         self.accepted = 0
         self.rejected = dict.fromkeys(REASONS + ('no_output_subscriber',), 0)
@@ -100,16 +97,8 @@ class TrajectoryAnnotator(Node):
         self.diagnostics_publisher = self.create_publisher(
             DiagnosticArray, '/diagnostics', DIAGNOSTICS_QOS)
         self.subscription = None
-        self.description_subscription = None
         self.diagnostics_timer = self.create_timer(period, self.publish_diagnostics)
-        if self.robot_choice.model is not None:
-            self.use_model(self.robot_choice.model)
-        else:
-            self.description_subscription = self.create_subscription(
-                String, self.robot_choice.description_topic, self.on_robot_description,
-                ROBOT_DESCRIPTION_QOS)
-            self.get_logger().info(
-                f'waiting for the URDF on {self.description_subscription.topic_name}')
+        self.robot.start(self.use_model)
 
     def use_model(self, model):
         """Annotate with ``model`` from now on and open the input."""
@@ -123,24 +112,6 @@ class TrajectoryAnnotator(Node):
             f'{self.subscription.topic_name} ({resampling}) to '
             f'{self.output_publisher.topic_name}, parts on '
             f'{self.get_fully_qualified_name()}/{{acc,cent,cor,grv}}, with {model.describe()}')
-
-    def on_robot_description(self, msg: String):
-        """Build the model from the first usable URDF on the topic."""
-        if self.model is not None:
-            if msg.data != self._description_text:
-                self.get_logger().warning(
-                    'a new robot_description arrived; it is not used: restart the node to '
-                    'compute with it')
-            return
-        try:
-            model = urdf_model(self, self.robot_choice, text=msg.data)
-        except ParameterError as exc:
-            self.description_error = str(exc)
-            self.get_logger().error(f'[robot_description] {exc}')
-            return
-        self._description_text = msg.data
-        self.description_error = ''
-        self.use_model(model)
 
     def on_trajectory(self, msg: JointTrajectory):
         """Check, annotate and publish one trajectory, or refuse it with one line."""
@@ -190,11 +161,7 @@ class TrajectoryAnnotator(Node):
 
     def other_output_publishers(self):
         """Return the other nodes publishing the output topic, as 'ns/name' strings."""
-        infos = self.get_publishers_info_by_topic(self.output_publisher.topic_name)
-        names = sorted(f'{i.node_namespace.rstrip("/")}/{i.node_name}' for i in infos)
-        if self.get_fully_qualified_name() in names:
-            names.remove(self.get_fully_qualified_name())
-        return names
+        return other_publishers(self, self.output_publisher.topic_name)
 
     def publish_diagnostics(self):
         """Publish the counts, the input's publishers and the last trajectory's bound."""
@@ -207,10 +174,8 @@ class TrajectoryAnnotator(Node):
         text = f'{self.accepted} accepted, {rejected} rejected'
         status.level = DiagnosticStatus.WARN if rejected else DiagnosticStatus.OK
         if self.model is None:
-            status.level = (DiagnosticStatus.ERROR if self.description_error
-                            else DiagnosticStatus.OK)
-            text = (f'waiting for the URDF on {self.description_subscription.topic_name}'
-                    + (f': {self.description_error}' if self.description_error else ''))
+            status.level = DiagnosticStatus.ERROR if self.robot.error else DiagnosticStatus.OK
+            text = self.robot.waiting_text()
         else:
             if self.last:
                 text += (f'; last: {self.last["points_out"]} points, linear effort within '

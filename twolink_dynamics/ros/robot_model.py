@@ -7,9 +7,10 @@ transient local, as robot_state_publisher publishes it): at most one of them. No
 the paper's closed form from the robot parameters m1, m2, d1, a2, g, ...
 """
 
-from typing import NamedTuple, Optional
+from typing import Callable, NamedTuple, Optional
 
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+from std_msgs.msg import String
 
 from .params import declare_group, ParameterError, robot_params
 from ..model.dynamics_model import DynamicsModel, PaperArmModel
@@ -94,3 +95,70 @@ def urdf_model(node, choice: RobotChoice, text: Optional[str] = None,
         node.get_logger().warning(f'the URDF describes no physical body: {findings}; using '
                                   'it because allow_nonphysical_inertia is true')
     return model
+
+
+class RobotModelSource:
+    """
+    The model a node computes with: from its parameters, or the first usable URDF on a topic.
+
+    The topic is ``robot_description_topic``. An unusable URDF is logged and kept in ``error``
+    (the node reports it on /diagnostics); a later different URDF is ignored with a warning.
+    """
+
+    def __init__(self, node):
+        self.node = node
+        self.choice = declare_robot_choice(node)
+        self.error = ''
+        self.subscription = None
+        self._text = None
+        self._on_model = None
+
+    def start(self, on_model: Callable[[DynamicsModel], None]):
+        """Call ``on_model(model)`` now, or once a usable URDF arrives on the topic."""
+        self._on_model = on_model
+        if self.choice.model is not None:
+            on_model(self.choice.model)
+            return
+        self.subscription = self.node.create_subscription(
+            String, self.choice.description_topic, self._on_description, ROBOT_DESCRIPTION_QOS)
+        self.node.get_logger().info(f'waiting for the URDF on {self.subscription.topic_name}')
+
+    def _on_description(self, msg: String):
+        if self._text is not None:
+            if msg.data != self._text:
+                self.node.get_logger().warning(
+                    'a new robot_description arrived; it is not used: restart the node to '
+                    'compute with it')
+            return
+        try:
+            self._on_model(urdf_model(self.node, self.choice, text=msg.data))
+        except ParameterError as exc:
+            self.error = str(exc)
+            self.node.get_logger().error(f'[robot_description] {exc}')
+            return
+        self._text = msg.data
+        self.error = ''
+
+    def waiting_text(self) -> str:
+        """Say what the node waits for while it has no model (and why the last URDF failed)."""
+        return (f'waiting for the URDF on {self.subscription.topic_name}'
+                + (f': {self.error}' if self.error else ''))
+
+
+def other_publishers(node, topic: str):
+    """
+    Return the nodes other than ``node`` that publish ``topic``, as 'ns/name' strings.
+
+    A second node of the same name (two dynamics_node processes) is listed: only one entry
+    of this node's own name is left out.
+    """
+    names = publisher_names(node, topic)
+    if node.get_fully_qualified_name() in names:
+        names.remove(node.get_fully_qualified_name())
+    return names
+
+
+def publisher_names(node, topic: str):
+    """Return the nodes that publish ``topic`` as sorted 'ns/name' strings."""
+    infos = node.get_publishers_info_by_topic(topic)
+    return sorted(f'{i.node_namespace.rstrip("/")}/{i.node_name}' for i in infos)
