@@ -3,10 +3,14 @@ Offline studies on the MuJoCo arm, with the effort controller's own law.
 
 Open loop (feedforward alone, exact model, no friction) and closed loop (PD with and without
 feedforward, friction and an unknown 20 % payload), every paper case. The bounds are the
-measured behaviour (README, "Simulated arm and closed loop").
+measured behaviour (README, "Simulated arm and closed loop"). The 6-joint UR5 of
+docs/closed_loop_ur5.md: the feedforward of its URDF model against PD alone, and the table in
+that file is what its command makes.
 """
 
 import math
+import os
+import shlex
 
 import numpy as np
 import pytest
@@ -15,7 +19,9 @@ from twolink_dynamics.config_paths import robot_file
 from twolink_dynamics.model.paper_cases import PAPER_CASES
 from twolink_dynamics.model.robot_params import load_robot_params
 from twolink_dynamics.tools.closed_loop_study import (closed_loop, main, open_loop,
-                                                      study_options)
+                                                      parse_args, study_options,
+                                                      urdf_study, urdf_table)
+from urdf_references import ROBOTS_DIR
 
 ROBOT = load_robot_params(robot_file())
 ONE_DEGREE = math.radians(1.0)
@@ -81,3 +87,66 @@ def test_study_prints_markdown_tables(capsys):
     assert main(['fig36']) == 0
     out = capsys.readouterr().out
     assert '| fig36 |' in out and 'RMS reduction factor' in out
+
+
+# The 6-joint arm of docs/closed_loop_ur5.md -------------------------------------------------
+TABLE = os.path.join(os.path.dirname(os.path.dirname(os.path.abspath(__file__))), 'docs',
+                     'closed_loop_ur5.md')
+
+
+def table_command():
+    """Return the arguments of the command on top of the table file, with $ROBOTS resolved."""
+    with open(TABLE, encoding='utf-8') as stream:
+        text = stream.read()
+    line = next(x for x in text.splitlines()
+                if x.startswith('python -m twolink_dynamics.tools.closed_loop_study'))
+    words = shlex.split(line.replace('$ROBOTS', ROBOTS_DIR))[3:]
+    rows = {x.split('|')[1].strip(): [float(v) for v in x.split('|')[2:6]]
+            for x in text.splitlines() if x.startswith('| ') and '_joint' in x}
+    return words, rows
+
+
+@pytest.fixture(scope='module')
+def ur5_study():
+    words, rows = table_command()
+    args = parse_args([w for w in words if w != '--write-table' and not w.endswith('.md')])
+    study = urdf_study(args.robot_description, args.joints, args.start, args.goal,
+                       args.duration, args.kp, args.kd, args.viscous, args.coulomb,
+                       args.payload_mass, args.payload_link, args.payload_offset)
+    return study, urdf_table(study)[1], rows
+
+
+def test_ur5_feedforward_reduces_the_error_of_the_joints_that_carry_the_load(ur5_study):
+    study, (pd, ff), _ = ur5_study
+    names = study.model.joint_names
+    factor = dict(zip(names, pd.rms / ff.rms))
+    # Shoulder lift and elbow carry gravity and the unknown 1 kg: the model knows the arm.
+    assert factor['shoulder_lift_joint'] > 5.0 and factor['elbow_joint'] > 3.0
+    assert factor['shoulder_pan_joint'] > 1.5
+    # The wrists see little but their own friction, which neither controller knows.
+    assert np.all(ff.rms <= 1.01 * pd.rms)
+    assert np.all(ff.peak < math.radians(3.5))
+
+
+def test_the_ur5_table_in_docs_is_what_the_command_makes(ur5_study):
+    study, (pd, ff), rows = ur5_study
+    assert list(rows) == list(study.model.joint_names)
+    for j, name in enumerate(study.model.joint_names):
+        measured = np.degrees([pd.rms[j], ff.rms[j], pd.peak[j], ff.peak[j]])
+        np.testing.assert_allclose(rows[name], measured, atol=1e-4 + 1e-9)
+
+
+def test_urdf_study_writes_the_table_and_refuses_bad_input(tmp_path, capsys):
+    out = str(tmp_path / 'table.md')
+    ur5 = os.path.join(ROBOTS_DIR, 'ur_description/urdf/ur5_robot.urdf')
+    assert main(['--robot-description', ur5, '--duration', '0.3', '--write-table', out]) == 0
+    with open(out, encoding='utf-8') as stream:
+        text = stream.read()
+    assert 'closed_loop_study --robot-description "$ROBOTS/ur_description/urdf/' in text
+    assert '| wrist_3_joint |' in text and 'w = 20 rad/s' in text
+    capsys.readouterr()
+    for bad, why in ((['--kp', '1', '2'], 'kp needs 6'),
+                     (['--payload-link', 'gripper'], "payload_link 'gripper'"),
+                     (['--joints', 'elbow', 'wrist'], "joint 'elbow'")):
+        assert main(['--robot-description', ur5, *bad]) == 2
+        assert why in capsys.readouterr().err

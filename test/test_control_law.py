@@ -3,7 +3,7 @@
 import pytest
 
 from twolink_dynamics.control.pd_feedforward import (
-    EffortController, pd_feedforward, StampedBuffer)
+    EffortController, joint_vector, pd_feedforward, StampedBuffer)
 
 MS = 1_000_000
 
@@ -120,3 +120,38 @@ def test_stamped_buffer_restarts_on_backward_stamp():
 def test_bad_gains_are_refused(kwargs):
     with pytest.raises(ValueError):
         EffortController(**kwargs)
+
+
+def test_six_joint_law_and_hold():
+    kp, kd = (400.0, 1000.0, 300.0, 90.0, 100.0, 7.0), (40.0, 100.0, 30.0, 9.0, 10.0, 0.7)
+    law = EffortController(kp, kd, max_age=0.05, n=6)
+    q_des, qd_des = (0.1, -1.5, 1.5, -1.5, -1.5, 0.2), (0.5, 0.1, -0.2, 0.3, 0.0, 1.0)
+    feedforward = (1.0, 30.0, 10.0, 2.0, 0.5, 0.1)
+    law.add_setpoint(0, q_des, qd_des)
+    law.add_feedforward(0, feedforward)
+    q, qd = (0.0, -1.4, 1.6, -1.5, -1.4, 0.0), (0.4, 0.0, 0.0, 0.3, 0.1, 0.9)
+    command = law.update(0, q, qd)
+    expected = [p * (a - b) + d * (c - e) + f for p, d, a, b, c, e, f in
+                zip(kp, kd, q_des, q, qd_des, qd, feedforward)]
+    assert command.state == 'tracking' and command.effort == pytest.approx(expected)
+    held = law.update(100 * MS, q, (0.0,) * 6)           # stale setpoint: hold where it is
+    assert held.state == 'stale_setpoint' and held.effort == (0.0,) * 6
+    assert held.feedforward == (0.0,) * 6
+
+
+@pytest.mark.parametrize('kp, kd, n', [
+    ((1.0,) * 6, (1.0,) * 5, None), ((1.0,) * 6, (1.0,) * 6, 7), ((), (), None),
+    ((1.0, float('inf')), (1.0, 1.0), 2), (('a', 1.0), (1.0, 1.0), 2),
+])
+def test_gains_of_the_wrong_length_or_value_are_refused(kp, kd, n):
+    with pytest.raises(ValueError, match='k[pd]'):
+        EffortController(kp, kd, n=n)
+
+
+def test_joint_vector_defaults_and_refusals():
+    assert joint_vector('kp', None, 3, 0.0, 100.0) == (100.0, 100.0, 100.0)
+    assert joint_vector('kp', [1, 2], 2, 0.0) == (1.0, 2.0)
+    with pytest.raises(ValueError, match="'kp' needs 3 finite values >= 0"):
+        joint_vector("'kp'", [1.0, 2.0], 3, 0.0)
+    with pytest.raises(ValueError, match='needs 2 finite values'):
+        joint_vector('q0', [0.0, float('nan')], 2)

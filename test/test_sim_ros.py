@@ -2,7 +2,8 @@
 The closed loop on the ROS graph, with every node a process on simulated time.
 
 trajectory_node, dynamics_node, effort_controller and sim_arm run with use_sim_time (sim_arm
-publishes /clock), and bag_recorder records the run.
+publishes /clock), and bag_recorder records the run: the paper's arm on fig36, and a short
+motion of the 6-joint UR5 from its URDF (example-robot-data).
 """
 
 import math
@@ -22,9 +23,13 @@ from twolink_dynamics.model.robot_params import load_robot_params
 from twolink_dynamics.nodes.effort_controller import FEEDFORWARD_USED_TOPIC
 from twolink_dynamics.ros.collector import Collector
 from twolink_dynamics.ros.qos import STREAM_QOS
-from twolink_dynamics.tools.closed_loop_study import start_sim_graph, start_trajectory
+from twolink_dynamics.tools.closed_loop_study import (paper_graph_arm, start_sim_graph,
+                                                      start_trajectory, urdf_graph_arm,
+                                                      urdf_study)
+from urdf_references import robot_path
 
 CASE = 'fig36'
+UR5 = robot_path('ur_description/urdf/ur5_robot.urdf')
 
 
 class Group:
@@ -49,10 +54,11 @@ def test_closed_loop_tracks_holds_when_feedforward_stops_and_records(ros_graph, 
                           reliability=ReliabilityPolicy.RELIABLE)
     collector = ros_graph.add(Collector, topics, qos=keep_all)
     group = Group(ros_graph)
-    processes = start_sim_graph(group, robot_path, CASE, params, bag=bag)
+    arm = paper_graph_arm(CASE, robot_path, params)
+    processes = start_sim_graph(group, arm, bag=bag)
     assert ros_graph.spin_until(
         lambda: collector.publishers_matched(['/joint_states', FEEDFORWARD_USED_TOPIC]), 30.0)
-    trajectory = start_trajectory(group, CASE, rate=100.0, subscribers=4)
+    trajectory = start_trajectory(group, arm, rate=100.0, subscribers=4)
     duration = PAPER_CASES[CASE].duration
 
     def sim_time():
@@ -130,6 +136,56 @@ def test_closed_loop_tracks_holds_when_feedforward_stops_and_records(ros_graph, 
 
 
 @pytest.mark.ros
+def test_ur5_from_its_urdf_tracks_on_the_graph(ros_graph):
+    # A short motion of all six joints with the friction and unknown payload of the table.
+    study = urdf_study(UR5, start=[0.0, -1.57, 1.57, -1.57, -1.57, 0.0],
+                       goal=[0.2, -1.4, 1.4, -1.7, -1.4, 0.2], duration=0.5,
+                       viscous=[1.0, 1.0, 1.0, 0.2, 0.2, 0.2],
+                       coulomb=[1.0, 1.0, 1.0, 0.2, 0.2, 0.2], payload_mass=1.0,
+                       payload_link='tool0')
+    arm = urdf_graph_arm(study)
+    names = list(study.model.joint_names)
+    keep_all = QoSProfile(history=HistoryPolicy.KEEP_ALL,
+                          reliability=ReliabilityPolicy.RELIABLE)
+    collector = ros_graph.add(Collector, {'/joint_states': JointState,
+                                          'joint_setpoints': JointState,
+                                          FEEDFORWARD_USED_TOPIC: JointState}, qos=keep_all)
+    group = Group(ros_graph)
+    processes = start_sim_graph(group, arm)
+    assert ros_graph.spin_until(
+        lambda: collector.publishers_matched(['/joint_states', FEEDFORWARD_USED_TOPIC]), 60.0)
+    trajectory = start_trajectory(group, arm, rate=100.0, subscribers=3)
+
+    def alive():
+        return all(p.poll() is None for p in list(processes.values()) + [trajectory])
+
+    def span(topic):
+        messages = collector.messages[topic]
+        return (stamp_ns(messages[-1]) - stamp_ns(messages[0])) * 1e-9 if messages else 0.0
+    assert ros_graph.spin_until(lambda: span('joint_setpoints') >= 0.7 or not alive(), 120.0)
+    assert alive(), '\n'.join(p.output() for p in processes.values())
+    setpoints = list(collector.messages['joint_setpoints'])
+    assert ros_graph.spin_until(lambda: stamp_ns(collector.messages['/joint_states'][-1])
+                                >= stamp_ns(setpoints[-1]), 60.0)
+    states = collector.messages['/joint_states']
+    assert list(states[-1].name) == names and len(states[-1].effort) == 6
+    by_stamp = {stamp_ns(m): m for m in states}
+    errors = np.degrees([np.subtract(by_stamp[stamp_ns(s)].position, s.position)
+                         for s in setpoints if stamp_ns(s) in by_stamp])
+    assert len(errors) >= 60, len(errors)
+    # Before the first setpoint PD alone holds the start (link sag up to ~2.5 deg on the
+    # shoulder); the feedforward then carries the arm and its known load.
+    assert np.all(np.abs(errors).max(axis=0) < 5.0), np.abs(errors).max(axis=0)
+    # At the goal: the loaded shoulder and elbow within 1.5 deg (a run gave 0.33 and 0.91),
+    # every joint within 3.5 (wrist 3 sticks in its Coulomb friction at kp = 6.9: 2.1).
+    end = np.abs(errors[-20:]).max(axis=0)
+    assert end[1] < 1.5 and end[2] < 1.5 and np.all(end < 3.5), end
+    used = collector.messages[FEEDFORWARD_USED_TOPIC]
+    assert max(abs(m.effort[1]) for m in used) > 10.0   # gravity on the shoulder, N m
+    assert all(np.all(np.isfinite(m.effort)) for m in states)
+
+
+@pytest.mark.ros
 @pytest.mark.parametrize('node, args, named', [
     ('sim_arm', ['-p', 'rate:=0.0'], "'rate'"),
     ('sim_arm', ['-p', 'viscous_friction:=[0.1]'], "'viscous_friction'"),
@@ -137,6 +193,18 @@ def test_closed_loop_tracks_holds_when_feedforward_stops_and_records(ros_graph, 
     ('sim_arm', ['-p', 'use_sim_time:=true'], "'use_sim_time'"),
     ('effort_controller', ['-p', 'kp:=[1.0, -1.0]'], "'kp'"),
     ('effort_controller', ['-p', 'max_age:=0.0'], "'max_age'"),
+    ('effort_controller', ['-p', 'kd:=[1.0, 2.0, 3.0]'], "'kd' needs 2"),
+    ('effort_controller', ['-p', 'joint_names:=[a, b, c]', '-p', 'kp:=[1.0, 2.0]'],
+     "'kp' needs 3"),
+    ('sim_arm', ['-p', f'robot_description_file:={UR5}', '-p', 'viscous_friction:=[0.1, 0.1]'],
+     "'viscous_friction' needs 6"),
+    ('sim_arm', ['-p', f'robot_description_file:={UR5}', '-p', 'joint_names:=[elbow]'],
+     "joint 'elbow'"),
+    ('sim_arm', ['-p', f'robot_description_file:={UR5}', '-p', 'extra_payload_mass:=1.0',
+                 '-p', 'payload_link:=gripper'], "payload_link 'gripper'"),
+    ('sim_arm', ['-p', 'robot_description_topic:=/robot_description'],
+     'robot_description_topic'),
+    ('sim_arm', ['-p', 'extra_payload_offset:=[0.1]'], 'extra_payload_offset'),
 ])
 def test_bad_parameters_are_refused(node, args, named, ros_graph):
     ros_graph.assert_refuses(node, args, named)

@@ -74,10 +74,26 @@ class StampedBuffer:
         return None
 
 
-def _check_vector(name, values, low=0.0):
-    values = tuple(float(v) for v in values)
-    if len(values) != 2 or not all(math.isfinite(v) and v >= low for v in values):
-        raise ValueError(f'{name} needs two finite values >= {low}, got {list(values)}')
+def joint_vector(name, values, n=None, low=-math.inf, default=None) -> tuple:
+    """
+    Return one finite float >= ``low`` per joint (``n`` of them when given), as a tuple.
+
+    ``values`` None or empty: ``default`` on every joint (when there is one). ValueError
+    (naming ``name``) otherwise.
+    """
+    values = [] if values is None else list(values)
+    if not values and default is not None and n is not None:
+        values = [default] * n
+    try:
+        values = tuple(float(v) for v in values)
+    except (TypeError, ValueError):
+        raise ValueError(f'{name} needs finite numbers, got {values!r}') from None
+    if not values or (n is not None and len(values) != n) or not all(
+            math.isfinite(v) and v >= low for v in values):
+        count = f'{n} ' if n is not None else ''
+        bound = f' >= {low:g}' if math.isfinite(low) else ''
+        raise ValueError(f'{name} needs {count}finite values{bound} (one per joint), got '
+                         f'{list(values)}')
     return values
 
 
@@ -86,9 +102,13 @@ class EffortController:
 
     def __init__(self, kp: Sequence[float], kd: Sequence[float], use_feedforward: bool = True,
                  max_age: float = 0.05,
-                 on_event: Optional[Callable[[str, str], None]] = None):
-        self.kp = _check_vector('kp', kp)
-        self.kd = _check_vector('kd', kd)
+                 on_event: Optional[Callable[[str, str], None]] = None,
+                 n: Optional[int] = None):
+        """Take one gain per joint (``n`` joints, default: as many as ``kp`` has)."""
+        self.kp = joint_vector('kp', kp, n, 0.0)
+        self.kd = joint_vector('kd', kd, len(self.kp), 0.0)
+        self.n = len(self.kp)
+        self._zero = (0.0,) * self.n
         if not (math.isfinite(max_age) and max_age > 0.0):
             raise ValueError(f'max_age must be > 0, got {max_age!r}')
         self.use_feedforward = bool(use_feedforward)
@@ -116,7 +136,7 @@ class EffortController:
         if stamp_ns - setpoint[0] > self.max_age_ns:
             return 'stale_setpoint', setpoint, None
         if not self.use_feedforward:
-            return 'tracking', setpoint, (0.0, 0.0)
+            return 'tracking', setpoint, self._zero
         feedforward = self.feedforwards.at_or_before(setpoint[0])
         if feedforward is None:
             return 'no_feedforward', setpoint, None
@@ -165,6 +185,6 @@ class EffortController:
             q_des = tuple(p + v * ahead for p, v in zip(q_sp, qd_des))
             self.hold_position = None
         else:
-            q_des, qd_des, feedforward = self.hold_position, (0.0, 0.0), (0.0, 0.0)
+            q_des, qd_des, feedforward = self.hold_position, self._zero, self._zero
         effort = pd_feedforward(self.kp, self.kd, q_des, qd_des, q, qd, feedforward)
         return Command(effort, tuple(feedforward), state)

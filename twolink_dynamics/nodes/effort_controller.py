@@ -21,18 +21,31 @@ import math
 
 from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
+from rclpy.parameter import Parameter
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray
 
-from ..control.pd_feedforward import EffortController
+from ..control.pd_feedforward import EffortController, joint_vector
 from ..model.setpoint_stream import joint_indices, pick, Rejected
 from ..ros.node_main import EXECUTORS, run_node
-from ..ros.params import declare, declare_joint_names, declare_joint_pair, ParameterError
+from ..ros.params import declare, declare_joint_names, ParameterError
 from ..ros.qos import STREAM_QOS
 from ..ros.stamps import stamp_to_ns
 from ..ros.throttled_log import ThrottledLog
 
 FEEDFORWARD_USED_TOPIC = 'effort_controller/feedforward_used'
+#: Gains of every joint when kp or kd is not given.
+DEFAULT_KP, DEFAULT_KD = 100.0, 10.0
+
+
+def declare_joint_vector(node, name, description, n, default=0.0, low=-math.inf):
+    """Declare a per-joint double array: n values >= ``low``; not given: ``default`` each."""
+    values = declare(node, name, Parameter.Type.DOUBLE_ARRAY,
+                     f'{description}, one per joint (default {default:g} each)')
+    try:
+        return joint_vector(repr(name), values, n, low, default)
+    except ValueError as exc:
+        raise ParameterError(f'parameter {exc}') from None
 
 
 class EffortControllerNode(Node):
@@ -42,9 +55,12 @@ class EffortControllerNode(Node):
 
     def __init__(self):
         super().__init__(self.NODE_NAME)
-        self.joint_names = declare_joint_names(self)
-        kp = declare_joint_pair(self, 'kp', 'proportional gains [N m/rad]', 0.0, (100.0, 100.0))
-        kd = declare_joint_pair(self, 'kd', 'derivative gains [N m s/rad]', 0.0, (10.0, 10.0))
+        self.joint_names = declare_joint_names(self, count=None)
+        n = len(self.joint_names)
+        kp = declare_joint_vector(self, 'kp', 'proportional gains [N m/rad]', n, DEFAULT_KP,
+                                  0.0)
+        kd = declare_joint_vector(self, 'kd', 'derivative gains [N m s/rad]', n, DEFAULT_KD,
+                                  0.0)
         use_feedforward = declare(self, 'use_feedforward', True,
                                   'add feedforward_effort to the PD effort')
         max_age = declare(self, 'max_age', 0.05, 'a setpoint older than this [s] than the '
@@ -73,7 +89,8 @@ class EffortControllerNode(Node):
             raise ParameterError("parameter 'command_topic' must not be empty")
         self.errors = ThrottledLog(self.get_logger(), log_period)
         self.controller = EffortController(kp, kd, use_feedforward, max_age,
-                                           on_event=self.on_event)
+                                           on_event=self.on_event, n=n)
+        self.zero = (0.0,) * n
         self.command_publisher = self.create_publisher(JointState, command_topic, STREAM_QOS)
         self.array_publisher = (self.create_publisher(Float64MultiArray, array_topic, STREAM_QOS)
                                 if array_topic else None)
@@ -94,7 +111,8 @@ class EffortControllerNode(Node):
             self.watchdog = self.create_timer(min(0.05, self.feedback_timeout / 2),
                                               self.check_feedback, clock=self.steady)
         self.get_logger().info(
-            f'PD kp={kp} kd={kd}, feedforward {"on" if use_feedforward else "off"}, '
+            f'{n} joints {self.joint_names}: PD kp={list(kp)} kd={list(kd)}, feedforward '
+            f'{"on" if use_feedforward else "off"}, '
             f'max_age {max_age} s; commands on {self.command_publisher.topic_name}' + (
                 f'; waits up to {self.input_wait_timeout} s for fresh inputs'
                 if self.wait_for_inputs else ''))
@@ -176,7 +194,7 @@ class EffortControllerNode(Node):
         if not all(math.isfinite(v) for v in command.effort):
             self.errors.error('non_finite_effort', f'effort {command.effort} is not finite: '
                               'sending zero')
-            command = command._replace(effort=(0.0, 0.0))
+            command = command._replace(effort=self.zero)
         self.publish(header, command.effort, command.feedforward)
 
     def publish(self, header, effort, feedforward):
@@ -204,7 +222,7 @@ class EffortControllerNode(Node):
                 'effort command')
             header = JointState().header
             header.stamp = self.get_clock().now().to_msg()
-            self.publish(header, (0.0, 0.0), (0.0, 0.0))
+            self.publish(header, self.zero, self.zero)
 
 
 def main(args=None):

@@ -1,5 +1,11 @@
 """
-sim_arm: the paper's arm simulated in MuJoCo, on the ROS graph with its own /clock.
+sim_arm: an arm simulated in MuJoCo from its URDF, on the ROS graph with its own /clock.
+
+The robot is chosen as for dynamics_node (:mod:`twolink_dynamics.ros.robot_model`):
+``robot_description_file`` or ``robot_description`` (a URDF; ``joint_names`` the simulated
+joints, the others welded at ``locked_positions``), or none of them: the paper's arm from the
+robot parameters, built from the URDF write_urdf generates. Per-joint parameters (initial
+state, friction, armature) take one value per joint of ``joint_names``.
 
 The node owns simulated time. Each step advances it by exactly ``1 / rate`` (the time after
 step k is k / rate, in integer nanoseconds), whatever the wall clock does, and then publishes
@@ -16,15 +22,18 @@ import math
 import mujoco
 from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
+from rclpy.parameter import Parameter
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from rosgraph_msgs.msg import Clock as ClockMsg
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray
 
+from .effort_controller import declare_joint_vector
+from ..model.urdf_model import RobotDescriptionError
 from ..ros.node_main import EXECUTORS, run_node
-from ..ros.params import (declare, declare_joint_names, declare_joint_pair,
-                          declare_robot_params, ParameterError)
+from ..ros.params import declare, ParameterError
 from ..ros.qos import STREAM_QOS
+from ..ros.robot_model import declare_robot_choice
 from ..ros.throttled_log import ThrottledLog
 from ..sim.mujoco_model import INTEGRATORS, SimArm, SimOptions
 
@@ -48,24 +57,38 @@ class SimArmNode(Node):
         if self.get_parameter('use_sim_time').value:
             raise ParameterError("parameter 'use_sim_time' must be false: sim_arm publishes "
                                  '/clock itself')
-        self.joint_names = declare_joint_names(self)
-        robot = declare_robot_params(self)
+        choice = declare_robot_choice(self)
+        if choice.model is None:
+            raise ParameterError('sim_arm builds its MuJoCo model at start: give '
+                                 'robot_description_file or robot_description, not '
+                                 'robot_description_topic')
+        model = choice.model
+        self.joint_names = list(model.joint_names)
+        n = len(self.joint_names)
         self.rate = declare(self, 'rate', 1000.0, 'simulation steps per simulated second [Hz]',
                             1.0, 100000.0)
         self.real_time_factor = declare(
             self, 'real_time_factor', 1.0, 'simulated seconds per wall second; 0: as fast as '
             'possible', 0.0, 1000.0)
-        pair = declare_joint_pair
-        q0 = pair(self, 'initial_positions', 'initial joint angles [rad]', -math.inf)
-        qd0 = pair(self, 'initial_velocities', 'initial joint velocities [rad/s]', -math.inf)
-        viscous = pair(self, 'viscous_friction', 'viscous friction per joint [N m s/rad]')
-        coulomb = pair(self, 'coulomb_friction', 'Coulomb friction per joint [N m]')
-        extra_mass = declare(self, 'extra_payload_mass', 0.0, 'point mass at the tip of link 2 '
+        per_joint = declare_joint_vector
+        q0 = per_joint(self, 'initial_positions', 'initial joint positions [rad or m]', n)
+        qd0 = per_joint(self, 'initial_velocities', 'initial joint velocities [rad/s or m/s]',
+                        n)
+        viscous = per_joint(self, 'viscous_friction', 'viscous friction [N m s/rad]', n,
+                            low=0.0)
+        coulomb = per_joint(self, 'coulomb_friction', 'Coulomb friction [N m]', n, low=0.0)
+        armature = per_joint(self, 'armature', 'rotor inertia the model does not know '
+                             '[kg m^2]', n, low=0.0)
+        extra_mass = declare(self, 'extra_payload_mass', 0.0, 'point mass on payload_link '
                              'that the model does not know [kg]', 0.0, 1e6)
-        extra_offset = pair(self, 'extra_payload_offset', 'its offset from the tip along x2, '
-                            'y2 [m]', -math.inf)
-        mass_scale = declare(self, 'mass_scale', 1.0, 'scale of m1, m2 and the link inertias '
-                             'the model does not know', 1e-6, 1e6)
+        payload_link = declare(self, 'payload_link', '', 'link carrying the extra payload; '
+                               'empty: the child link of the last joint (paper arm: link 2, '
+                               'at its tip)')
+        extra_offset = declare(self, 'extra_payload_offset', Parameter.Type.DOUBLE_ARRAY,
+                               "the payload's offset in payload_link's frame, 2 or 3 values "
+                               '[m] (paper arm: from the tip along x2, y2); default 0')
+        mass_scale = declare(self, 'mass_scale', 1.0, 'scale of the masses and inertias of the '
+                             'links that the model does not know', 1e-6, 1e6)
         noise = [declare(self, 'position_noise', 0.0, 'std. dev. of the measured position '
                          '[rad]', 0.0, 10.0),
                  declare(self, 'velocity_noise', 0.0, 'std. dev. of the measured velocity '
@@ -101,20 +124,22 @@ class SimArmNode(Node):
                              'at most one error line per reason and period [s]', 0.0, 3600.0)
         self.executor_kind = declare(self, 'executor', 'single_threaded',
                                      f'executor to spin with: one of {EXECUTORS}')
-        options = SimOptions(viscous_friction=tuple(viscous), coulomb_friction=tuple(coulomb),
-                             extra_payload_mass=float(extra_mass),
-                             extra_payload_offset=tuple(extra_offset),
-                             mass_scale=float(mass_scale), timestep=1.0 / self.rate,
-                             integrator=integrator)
+        options = SimOptions(viscous_friction=viscous, coulomb_friction=coulomb,
+                             armature=armature, extra_payload_mass=float(extra_mass),
+                             extra_payload_offset=tuple(extra_offset or ()),
+                             payload_link=payload_link, mass_scale=float(mass_scale),
+                             timestep=1.0 / self.rate, integrator=integrator)
         try:
-            self.arm = SimArm(robot, options, q0=q0, qd0=qd0, noise_std=noise, seed=seed)
-        except ValueError as exc:
+            self.arm = SimArm(model, options, q0=q0, qd0=qd0, noise_std=noise, seed=seed,
+                              urdf_text=self.urdf_text())
+        except (RobotDescriptionError, ValueError) as exc:
             raise ParameterError(f'cannot build the MuJoCo model: {exc}') from None
         self.step_ns = int(round(1e9 / self.rate))
         self.errors = ThrottledLog(self.get_logger(), log_period)
-        self.command = (0.0, 0.0)
+        self.zero = (0.0,) * n
+        self.command = self.zero
         self.command_step = None
-        self.applied = (0.0, 0.0)
+        self.applied = self.zero
         self.commands_received = 0
         self.commands_rejected = 0
         self.timed_out = False
@@ -138,10 +163,19 @@ class SimArmNode(Node):
             0.001, 1.0 / (self.rate * self.real_time_factor))
         self.timer = self.create_timer(period, self.on_timer, clock=self.steady)
         self.get_logger().info(
-            f'simulating {robot} with {options} at {self.rate} Hz, real-time factor '
+            f'simulating {model.describe()} with {options} at {self.rate} Hz, real-time factor '
             f'{self.real_time_factor}; commands on {self.subscription.topic_name} '
             f'({self.command_type})')
         self.publish_state()
+
+    def urdf_text(self):
+        """Return the URDF text the parameters name, or None for the paper's arm."""
+        text = self.get_parameter('robot_description').value
+        path = self.get_parameter('robot_description_file').value
+        if text or not path:
+            return text or None
+        with open(path, 'r', encoding='utf-8') as stream:   # read before by the model
+            return stream.read()
 
     # Commands ---------------------------------------------------------------------------------
     def reject(self, reason, text):
@@ -149,8 +183,9 @@ class SimArmNode(Node):
         self.errors.error(reason, f'ignored effort command: {text}')
 
     def accept(self, effort, stamp_ns=None):
-        if len(effort) != 2 or not all(math.isfinite(v) for v in effort):
-            self.reject('bad_effort', f'need two finite efforts, got {list(effort)}')
+        if len(effort) != len(self.zero) or not all(math.isfinite(v) for v in effort):
+            self.reject('bad_effort', f'need {len(self.zero)} finite efforts, got '
+                        f'{list(effort)}')
             return
         self.command = tuple(float(v) for v in effort)
         self.command_step = self.arm.steps
@@ -186,7 +221,7 @@ class SimArmNode(Node):
     # Stepping ---------------------------------------------------------------------------------
     def effort_for_step(self):
         if self.command_step is None:
-            return (0.0, 0.0)
+            return self.zero
         if self.command_timeout > 0.0 and (
                 (self.arm.steps - self.command_step) * self.step_ns * 1e-9
                 > self.command_timeout):
@@ -195,7 +230,7 @@ class SimArmNode(Node):
                 self.get_logger().error(
                     f'no effort command for {self.command_timeout} s of simulated time on '
                     f'{self.subscription.topic_name}: applying zero effort')
-            return (0.0, 0.0)
+            return self.zero
         return self.command
 
     def may_step(self, now):
