@@ -19,6 +19,7 @@
   <exec_depend>trajectory_msgs</exec_depend>
   <exec_depend>diagnostic_msgs</exec_depend>
   <exec_depend>rosgraph_msgs</exec_depend>
+  <exec_depend>std_srvs</exec_depend>
   <exec_depend>python3-numpy</exec_depend>
   <exec_depend>python3-yaml</exec_depend>
   <!-- sim_arm and closed_loop_study need MuJoCo (mujoco==4.0.1), which rosdep has no key
@@ -30,6 +31,7 @@
   <exec_depend>pinocchio</exec_depend>
   <exec_depend>python3-numba</exec_depend>
   <!-- rosbags (bag I/O) has no rosdep key: pip install rosbags==0.11.9 (requirements.txt) -->
+  <!-- mcap (MCAP bag files) has no rosdep key: pip install mcap==1.6.0 (requirements.txt) -->
 
   <test_depend>ament_flake8</test_depend>
   <test_depend>ament_pep257</test_depend>

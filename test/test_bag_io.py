@@ -1,6 +1,5 @@
 """Bag writing and reading: round trips, rosbag2 format details, Fast CDR bytes, errors."""
 
-import errno
 import json
 import os
 from pathlib import Path
@@ -498,17 +497,21 @@ def test_unwritable_path(tmp_path, where):
     assert '\n' not in str(info.value)
 
 
+def _write_to_dev_full(writer):
+    """Point the descriptor of the writer's storage file at /dev/full: real ENOSPC."""
+    with open('/dev/full', 'wb') as full:
+        os.dup2(full.fileno(), writer._storage.file.fileno())
+
+
 def test_full_disk_dev_full(tmp_path):
-    """Real ENOSPC from the kernel: the storage file handle is swapped for /dev/full."""
+    """Real ENOSPC from the kernel: the storage file's descriptor now writes to /dev/full."""
     if not os.path.exists('/dev/full'):
         pytest.skip('no /dev/full')
     bag = tmp_path / 'run'
     writer = BagWriter(bag, flush_interval=None, fsync=False)
     writer.add_topic('/ff', JS, QOS)
     writer.write_message('/ff', T0, joint_state(T0, effort=[1.0, 2.0]))
-    storage = writer._writer.storage
-    storage.bio.close()
-    storage.bio = open('/dev/full', 'wb')
+    _write_to_dev_full(writer)
     with pytest.raises(BagError, match='disk full') as info:
         writer.flush()
     assert str(bag) in str(info.value)
@@ -518,33 +521,20 @@ def test_full_disk_dev_full(tmp_path):
     writer.close()
 
 
-def test_full_disk_on_write(tmp_path, monkeypatch):
+def test_full_disk_on_write(tmp_path):
     """ENOSPC raised by the file's write while a full chunk is written out."""
+    if not os.path.exists('/dev/full'):
+        pytest.skip('no /dev/full')
     bag = tmp_path / 'run'
     writer = BagWriter(bag, flush_interval=None)
     writer.add_topic('/ff', JS, QOS)
     raw = encode_cdr(joint_state(T0, effort=np.zeros(2)))
-    storage = writer._writer.storage
-
-    class FullFile:
-        """The bag file, whose every write fails with ENOSPC."""
-
-        def __init__(self, handle):
-            self.handle = handle
-
-        def write(self, data):
-            raise OSError(errno.ENOSPC, os.strerror(errno.ENOSPC), str(writer.storage_file))
-
-        def __getattr__(self, name):
-            return getattr(self.handle, name)
-
-    storage.bio = FullFile(storage.bio)
+    _write_to_dev_full(writer)
     with pytest.raises(BagError, match='disk full') as info:
         for i in range(100_000):  # the 1 MiB chunk fills and is written out
             writer.write('/ff', T0 + i, raw)
     assert str(bag) in str(info.value)
     assert 'No space left on device' in str(info.value)
-    storage.bio = storage.bio.handle
     writer.close()
 
 
@@ -552,7 +542,7 @@ def test_full_disk_sqlite(tmp_path, monkeypatch):
     bag = tmp_path / 'run'
     writer = BagWriter(bag, storage='sqlite3', flush_interval=None)
     writer.add_topic('/ff', JS, QOS)
-    storage = writer._writer.storage
+    storage = writer._storage.rosbag.storage
 
     class FullConnection:
         """A database connection on a full disk."""

@@ -14,7 +14,7 @@ ROSDEP_KEYS = {
 }
 #: Modules rosdep has no key for: they come from pip (requirements.txt), as package.xml's
 #: comments say; backports/compression (zstd) and lz4 come with rosbags.
-FROM_PIP = {'mujoco', 'rosbags', 'backports', 'compression', 'lz4'}
+FROM_PIP = {'mujoco', 'rosbags', 'mcap', 'backports', 'compression', 'lz4'}
 
 
 def imported_top_level_modules():
@@ -45,5 +45,5 @@ def test_every_import_has_an_exec_depend_and_every_exec_depend_is_used():
 
 def test_pip_only_modules_are_in_requirements():
     requirements = (ROOT / 'requirements.txt').read_text(encoding='utf-8')
-    for name in ('mujoco', 'rosbags', 'pin', 'numba'):
+    for name in ('mujoco', 'rosbags', 'mcap', 'pin', 'numba'):
         assert f'\n{name}==' in requirements, name

@@ -1,22 +1,19 @@
 """
 Compare the joint data of two bags, e.g. a replay against the original recording.
 
-Topics compared: those of type ``sensor_msgs/msg/JointState`` (fields ``position``,
-``velocity``, ``effort``) and ``trajectory_msgs/msg/JointTrajectory`` (the first point's
-``positions``, ``velocities``, ``accelerations``, ``effort``) present in both bags.
-Messages are paired on their header stamp (exact match; several messages with one stamp are
-paired in order), values on joint name.  The stamps are compared either as they are
-(``align='stamp'``: a replay of a bag) or relative to the earliest stamp of the compared
-topics in each bag (``align='relative'``: two runs of one case started at different times,
-stamped ``start + t_k``); ``align='auto'`` (the default) takes the stamps as they are if the
-bags have any stamp in common, else relative ones.  Per topic, field and joint the largest
-absolute difference and the RMS difference over the pairs are reported; stamps found in only
-one bag are counted as unmatched, and pairs whose joints or array lengths differ as layout
-mismatches.  NaN equals NaN; NaN against a number is an infinite difference.
+Compared are the ``sensor_msgs/msg/JointState`` and ``trajectory_msgs/msg/JointTrajectory``
+(first point) topics of both bags.  Messages pair on their header stamp, as it is
+(``align='stamp'``, a replay) or relative to each bag's first stamp (``'relative'``, two runs
+of a case); ``'auto'`` takes the stamps as they are if the bags share any.  Values pair on
+joint name.  Per topic, field and joint the largest and the RMS absolute difference are
+reported, with the unpaired messages and the pairs whose joints or lengths differ.  NaN
+equals NaN; NaN against a number is an infinite difference.
 """
 
 from dataclasses import dataclass, field
 import math
+import os
+from typing import Iterable, Optional, Union
 
 import numpy as np
 
@@ -63,7 +60,7 @@ class TopicComparison:
     fields: dict = field(default_factory=dict)
 
     @property
-    def max_abs(self):
+    def max_abs(self) -> float:
         """Largest absolute difference over all fields and joints (0.0 if none)."""
         return max((s.max_abs for joints in self.fields.values() for s in joints.values()),
                    default=0.0)
@@ -84,54 +81,41 @@ class BagComparison:
     type_mismatches: dict = field(default_factory=dict)
 
     @property
-    def max_abs(self):
+    def max_abs(self) -> float:
         """Largest absolute difference over all compared topics (0.0 if none)."""
         return max((t.max_abs for t in self.topics.values()), default=0.0)
 
 
-def compare_bags(path_a, path_b, topics=None, tolerance=DEFAULT_TOLERANCE, align='auto'):
+def compare_bags(path_a: os.PathLike, path_b: os.PathLike,
+                 topics: Union[str, Iterable[str], None] = None,
+                 tolerance: float = DEFAULT_TOLERANCE, align: str = 'auto') -> BagComparison:
     """
     Compare the JointState / JointTrajectory topics of two bags.
 
-    ``topics`` (names) restricts the comparison; a named topic missing from either bag, or
-    of a type that cannot be compared, is listed in ``missing``.  Without ``topics`` every
-    comparable topic present in both bags is compared, and comparable topics present in only
-    one are listed in ``only_in_a`` / ``only_in_b``.  ``tolerance`` is stored in the result
-    for :func:`exceeds` and :func:`format_comparison`.  ``align`` is ``'auto'``,
-    ``'stamp'`` or ``'relative'`` (see the module docstring); the result's ``alignment``
-    says which was used.  Returns a :class:`BagComparison`.
+    Named ``topics`` missing from a bag or not comparable are listed in ``missing``; without
+    names every comparable topic of both bags is compared, and those of one bag only are
+    listed in ``only_in_a`` / ``only_in_b``.  ``tolerance`` is kept for :func:`exceeds`.
     """
     if align not in ALIGNMENTS:
         raise BagError(f'invalid alignment {align!r}; expected one of {", ".join(ALIGNMENTS)}')
-    if isinstance(topics, str):
-        topics = [topics]
     with BagReader(path_a) as bag_a, BagReader(path_b) as bag_b:
         result = BagComparison(str(path_a), str(path_b), float(tolerance))
-        types_a = {t.name: t.msgtype for t in bag_a.topics.values()}
-        types_b = {t.name: t.msgtype for t in bag_b.topics.values()}
+        types_a = {t.name: t.msgtype for t in bag_a.topics.values() if t.msgtype in FIELDS}
+        types_b = {t.name: t.msgtype for t in bag_b.topics.values() if t.msgtype in FIELDS}
         if topics is None:
-            comparable_a = {n for n, t in types_a.items() if t in FIELDS}
-            comparable_b = {n for n, t in types_b.items() if t in FIELDS}
-            names = sorted(comparable_a & comparable_b)
-            result.only_in_a = sorted(comparable_a - comparable_b)
-            result.only_in_b = sorted(comparable_b - comparable_a)
+            names = sorted(types_a.keys() & types_b.keys())
+            result.only_in_a = sorted(types_a.keys() - types_b.keys())
+            result.only_in_b = sorted(types_b.keys() - types_a.keys())
         else:
-            names = []
-            for name in dict.fromkeys(topics):
-                if types_a.get(name) in FIELDS and types_b.get(name) in FIELDS:
-                    names.append(name)
-                else:
-                    result.missing.append(name)
-        selected = []
-        for name in names:
-            if types_a[name] != types_b[name]:
-                result.type_mismatches[name] = (types_a[name], types_b[name])
-            else:
-                selected.append(name)
+            wanted = dict.fromkeys([topics] if isinstance(topics, str) else topics)
+            names = [n for n in wanted if n in types_a and n in types_b]
+            result.missing = [n for n in wanted if n not in names]
+        result.type_mismatches = {n: (types_a[n], types_b[n]) for n in names
+                                  if types_a[n] != types_b[n]}
+        selected = [n for n in names if n not in result.type_mismatches]
         if not selected:
             return result
-        samples_a = _collect(bag_a, selected)
-        samples_b = _collect(bag_b, selected)
+        samples_a, samples_b = _collect(bag_a, selected), _collect(bag_b, selected)
     result.alignment = _alignment(align, samples_a, samples_b)
     if result.alignment == 'relative':
         _make_relative(samples_a)
@@ -142,57 +126,47 @@ def compare_bags(path_a, path_b, topics=None, tolerance=DEFAULT_TOLERANCE, align
     return result
 
 
-def exceeds(result, tolerance=None, allow_unmatched=False):
+def exceeds(result: BagComparison, tolerance: Optional[float] = None,
+            allow_unmatched: bool = False) -> bool:
     """
     Tell whether two bags differ by more than ``tolerance`` (default: the result's).
 
-    Also true for structural differences: unmatched messages (unless ``allow_unmatched``),
-    layout mismatches, missing or differently typed topics, or nothing compared at all.
+    Also true for unmatched messages (unless ``allow_unmatched``), layout mismatches,
+    missing or differently typed topics, or nothing compared at all.
     """
     tol = result.tolerance if tolerance is None else float(tolerance)
     if result.missing or result.type_mismatches or not result.topics:
         return True
-    for topic in result.topics.values():
-        if topic.layout_mismatches or not (topic.max_abs <= tol):
-            return True
-        if not allow_unmatched and (topic.unmatched_a or topic.unmatched_b):
-            return True
-    return False
+    return any(t.layout_mismatches or not t.max_abs <= tol
+               or (not allow_unmatched and (t.unmatched_a or t.unmatched_b))
+               for t in result.topics.values())
 
 
-def format_comparison(result, tolerance=None, allow_unmatched=False):
+def format_comparison(result: BagComparison, tolerance: Optional[float] = None,
+                      allow_unmatched: bool = False) -> str:
     """Return a text table of a :class:`BagComparison` and its verdict."""
     tol = result.tolerance if tolerance is None else float(tolerance)
     how = {'stamp': 'header stamps', 'relative': 'header stamps relative to the first one'}
     lines = [f'A: {result.path_a}', f'B: {result.path_b}', f'tolerance: {tol:g}',
              f'paired on: {how[result.alignment]}']
-    rows = [('topic', 'field', 'joint', 'pairs', 'max_abs', 'rms', '')]
-    for topic in result.topics.values():
-        for fname, joints in topic.fields.items():
-            for joint, stats in joints.items():
-                flag = '' if stats.max_abs <= tol else 'EXCEEDED'
-                rows.append((topic.topic, fname, joint, str(stats.count),
-                             f'{stats.max_abs:.3e}', f'{stats.rms:.3e}', flag))
+    rows = [('topic', 'field', 'joint', 'pairs', 'max_abs', 'rms', '')] + [
+        (topic.topic, fname, joint, str(stats.count), f'{stats.max_abs:.3e}', f'{stats.rms:.3e}',
+         '' if stats.max_abs <= tol else 'EXCEEDED')
+        for topic in result.topics.values() for fname, joints in topic.fields.items()
+        for joint, stats in joints.items()]
     widths = [max(len(row[i]) for row in rows) for i in range(len(rows[0]))]
-    for row in rows:
-        lines.append('  '.join(cell.ljust(w) for cell, w in zip(row, widths)).rstrip())
-    for topic in result.topics.values():
-        lines.append(f'{topic.topic} ({topic.msgtype}): {topic.matched} pairs, '
-                     f'{topic.unmatched_a} unmatched in A, {topic.unmatched_b} unmatched in '
-                     f'B, {topic.layout_mismatches} layout mismatches')
-    if result.only_in_a:
-        lines.append(f'only in A: {", ".join(result.only_in_a)}')
-    if result.only_in_b:
-        lines.append(f'only in B: {", ".join(result.only_in_b)}')
-    if result.missing:
-        lines.append(f'missing or not comparable in A or B: {", ".join(result.missing)}')
-    for name, (type_a, type_b) in result.type_mismatches.items():
-        lines.append(f'{name}: type {type_a} in A but {type_b} in B')
-    if not result.topics:
-        lines.append('no topic compared')
+    lines += ['  '.join(cell.ljust(w) for cell, w in zip(row, widths)).rstrip() for row in rows]
+    lines += [f'{t.topic} ({t.msgtype}): {t.matched} pairs, {t.unmatched_a} unmatched in A, '
+              f'{t.unmatched_b} unmatched in B, {t.layout_mismatches} layout mismatches'
+              for t in result.topics.values()]
+    for label, names in (('only in A', result.only_in_a), ('only in B', result.only_in_b),
+                         ('missing or not comparable in A or B', result.missing)):
+        lines += [f'{label}: {", ".join(names)}'] if names else []
+    lines += [f'{name}: type {type_a} in A but {type_b} in B'
+              for name, (type_a, type_b) in result.type_mismatches.items()]
+    lines += [] if result.topics else ['no topic compared']
     verdict = 'EXCEEDED' if exceeds(result, tol, allow_unmatched) else 'within tolerance'
-    lines.append(f'result: {verdict} (max_abs {result.max_abs:.3e})')
-    return '\n'.join(lines)
+    return '\n'.join(lines + [f'result: {verdict} (max_abs {result.max_abs:.3e})'])
 
 
 def _alignment(align, samples_a, samples_b):
@@ -200,9 +174,8 @@ def _alignment(align, samples_a, samples_b):
     if align != 'auto':
         return align
     stamps_a = {s[0] for samples in samples_a.values() for s in samples}
-    for samples in samples_b.values():
-        if any(s[0] in stamps_a for s in samples):
-            return 'stamp'
+    if any(s[0] in stamps_a for samples in samples_b.values() for s in samples):
+        return 'stamp'
     return 'relative' if stamps_a else 'stamp'
 
 
@@ -214,7 +187,7 @@ def _make_relative(samples):
 
 
 def _collect(bag, names):
-    """Map each topic to a list of ``(stamp_ns, {field: {joint: value}})`` in bag order."""
+    """Map each topic to a list of ``(stamp_ns, {field: {joint: value}}, no_point)``."""
     samples = {name: [] for name in names}
     for topic, msgtype, _, msg in bag.messages(names):
         stamp = msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec
@@ -224,23 +197,18 @@ def _collect(bag, names):
             source = msg.points[0] if len(msg.points) else None
             joint_names = list(msg.joint_names)
         values = {}
-        for fname in FIELDS[msgtype]:
-            array = np.asarray(getattr(source, fname), dtype=float) if source is not None \
-                else np.zeros(0)
+        for fname in FIELDS[msgtype] if source is not None else ():
+            array = np.asarray(getattr(source, fname), dtype=float)
             if len(array):
-                values[fname] = dict(zip(_labels(joint_names, len(array)), array.tolist()))
+                labels = [joint_names[i] if i < len(joint_names) else f'#{i}'
+                          for i in range(len(array))]
+                values[fname] = dict(zip(labels, array.tolist()))
         samples[topic].append((stamp, values, source is None))
     return samples
 
 
-def _labels(joint_names, count):
-    """Return joint labels for ``count`` values: the names, or ``#i`` where names are missing."""
-    if len(joint_names) == count:
-        return joint_names
-    return [joint_names[i] if i < len(joint_names) else f'#{i}' for i in range(count)]
-
-
 def _difference(a, b):
+    """Return ``|a - b|``, 0 for NaN against NaN, infinite for NaN against a number."""
     if a == b or (math.isnan(a) and math.isnan(b)):
         return 0.0
     diff = abs(a - b)
@@ -248,28 +216,25 @@ def _difference(a, b):
 
 
 def _compare_topic(name, msgtype, samples_a, samples_b):
+    """Pair the samples of one topic on their stamps and return its :class:`TopicComparison`."""
     result = TopicComparison(name, msgtype)
     by_stamp = {}
-    for stamp, values, empty in samples_b:
-        by_stamp.setdefault(stamp, []).append((values, empty))
+    for stamp, values, no_point in samples_b:
+        by_stamp.setdefault(stamp, []).append((values, no_point))
     diffs = {}
-    for stamp, values_a, empty_a in samples_a:
-        queue = by_stamp.get(stamp)
-        if not queue:
+    for stamp, values_a, no_point_a in samples_a:
+        if not by_stamp.get(stamp):
             result.unmatched_a += 1
             continue
-        values_b, empty_b = queue.pop(0)
+        values_b, no_point_b = by_stamp[stamp].pop(0)
         result.matched += 1
-        mismatch = empty_a != empty_b or set(values_a) != set(values_b)
+        mismatch = no_point_a != no_point_b or set(values_a) != set(values_b)
         for fname in FIELDS[msgtype]:
-            joints_a = values_a.get(fname, {})
-            joints_b = values_b.get(fname, {})
-            if set(joints_a) != set(joints_b):
-                mismatch = True
-            for joint in joints_a:
-                if joint in joints_b:
-                    diffs.setdefault(fname, {}).setdefault(joint, []).append(
-                        _difference(joints_a[joint], joints_b[joint]))
+            joints_a, joints_b = values_a.get(fname, {}), values_b.get(fname, {})
+            mismatch |= set(joints_a) != set(joints_b)
+            for joint in [j for j in joints_a if j in joints_b]:
+                diffs.setdefault(fname, {}).setdefault(joint, []).append(
+                    _difference(joints_a[joint], joints_b[joint]))
         result.layout_mismatches += int(mismatch)
     result.unmatched_b = sum(len(queue) for queue in by_stamp.values())
     for fname in FIELDS[msgtype]:

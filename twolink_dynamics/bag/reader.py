@@ -1,21 +1,20 @@
 """
-Read rosbag2 bags (MCAP or sqlite3; any metadata version rosbags reads) without ROS.
+Read rosbag2 bags (MCAP or sqlite3, any metadata version rosbags reads) without ROS.
 
-Messages come out in bag time order, decoded with :func:`~.typestore.decode_cdr`, which
-also accepts the Fast CDR bytes of messages with empty ``float64[]`` arrays that real
-``ros2 bag record`` recordings contain and that rosbags' own deserializer rejects.  Types not
-in the Jazzy typestore are taken from the message definitions stored in the bag.
-
-Every problem (missing path, a folder that is not a bag, an interrupted recording, a corrupt
-file, undecodable message) raises :class:`~.typestore.BagError` with a one-line message.
+Messages come in bag time order, decoded with :func:`~.typestore.decode_cdr` (which also
+takes the Fast CDR bytes of real ``ros2 bag record`` recordings); types outside the Jazzy
+typestore come from the definitions stored in the bag.  Every problem raises
+:class:`~.typestore.BagError` with a one-line message.
 """
 
+import os
 from pathlib import Path
-from typing import NamedTuple
+from typing import Iterable, Iterator, NamedTuple, Optional, Union
 
 from rosbags.interfaces import MessageDefinitionFormat
 from rosbags.rosbag2 import Reader
 from rosbags.rosbag2.metadata import dump_qos_v9
+from rosbags.typesys.store import Typestore
 import yaml
 
 from .typestore import (
@@ -29,6 +28,8 @@ _STORAGE_BY_SUFFIX = {'.mcap': 'mcap', '.db3': 'sqlite3'}
 _DEFINITION_ENCODINGS = {MessageDefinitionFormat.MSG: 'ros2msg',
                          MessageDefinitionFormat.IDL: 'ros2idl'}
 _INTERRUPTED_HINTS = ('magic', 'footer', 'summary', 'empty', 'truncated', 'unexpected end')
+
+Topics = Union[str, Iterable[str], None]
 
 
 class BagTopic(NamedTuple):
@@ -52,16 +53,15 @@ class BagMessage(NamedTuple):
 
 class BagReader:
     """
-    An open bag; use as a context manager or call :meth:`close`.
+    An open bag (a bag directory or a single ``.mcap`` / ``.db3`` file); a context manager.
 
-    ``path`` is a bag directory (with ``metadata.yaml``) or a single ``.mcap`` / ``.db3``
-    file.  Attributes: ``path``, ``storage`` (``'mcap'`` or ``'sqlite3'``), ``topics``
-    (name -> :class:`BagTopic`), ``message_count``, ``start_ns`` / ``end_ns`` (first and
-    last message timestamp, 0 for an empty bag), ``duration_ns``, ``custom_data`` (dict),
-    ``version`` (metadata version, ``None`` for a bare file) and ``ros_distro``.
+    Attributes: ``path``, ``storage`` (``'mcap'`` / ``'sqlite3'``), ``topics`` (name ->
+    :class:`BagTopic`), ``message_count``, ``start_ns`` / ``end_ns`` (first and last message,
+    0 when empty), ``duration_ns``, ``custom_data``, ``version`` (``None`` for a bare file),
+    ``ros_distro`` and ``typestore``.
     """
 
-    def __init__(self, path, typestore=None):
+    def __init__(self, path: os.PathLike, typestore: Optional[Typestore] = None):
         self.path = Path(path)
         self.storage, self.version = _check_bag_path(self.path)
         try:
@@ -78,40 +78,31 @@ class BagReader:
     def _load_info(self, typestore):
         reader = self._reader
         self.message_count = reader.message_count
-        if self.message_count:
-            self.start_ns = reader.start_time
-            self.end_ns = reader.end_time - 1
-        else:
-            self.start_ns = self.end_ns = 0
+        self.start_ns = reader.start_time if self.message_count else 0
+        self.end_ns = reader.end_time - 1 if self.message_count else 0
         self.duration_ns = self.end_ns - self.start_ns
-        meta = reader.storage.metadata
-        self.custom_data = dict(meta.custom or {})
-        self.ros_distro = meta.ros_distro
+        self.custom_data = dict(reader.storage.metadata.custom or {})
+        self.ros_distro = reader.storage.metadata.ros_distro
         self.topics = {}
         for name, info in sorted(reader.topics.items()):
             conn = info.connections[0]
-            self.topics[name] = BagTopic(
-                name, info.msgtype or conn.msgtype, info.msgcount,
-                dump_qos_v9(conn.ext.offered_qos_profiles), conn.digest)
+            self.topics[name] = BagTopic(name, info.msgtype or conn.msgtype, info.msgcount,
+                                         dump_qos_v9(conn.ext.offered_qos_profiles),
+                                         conn.digest)
         store = typestore or jazzy_typestore()
         missing = {c.msgtype: c for c in reader.connections if not has_type(c.msgtype, store)}
-        if missing:
-            store = new_jazzy_typestore() if typestore is None else typestore
-            for msgtype, conn in sorted(missing.items()):
-                encoding = _DEFINITION_ENCODINGS.get(conn.msgdef.format)
-                if encoding is None:
-                    raise BagError(f'bag {self.path}: type {msgtype} is neither a ROS 2 Jazzy '
-                                   f'type nor defined in the bag')
-                register_message_definition(store, msgtype, conn.msgdef.data, encoding)
+        if missing and typestore is None:
+            store = new_jazzy_typestore()  # the shared store stays as Jazzy has it
+        for msgtype, conn in sorted(missing.items()):
+            encoding = _DEFINITION_ENCODINGS.get(conn.msgdef.format)
+            if encoding is None:
+                raise BagError(f'bag {self.path}: type {msgtype} is neither a ROS 2 Jazzy '
+                               f'type nor defined in the bag')
+            register_message_definition(store, msgtype, conn.msgdef.data, encoding)
         self.typestore = store
 
-    def raw_messages(self, topics=None):
-        """
-        Yield ``(topic, msgtype, timestamp_ns, raw_cdr)`` in bag time order.
-
-        ``topics`` (an iterable of names, or one name) restricts the output; naming a topic
-        the bag does not have raises :class:`BagError`.
-        """
+    def raw_messages(self, topics: Topics = None) -> Iterator[tuple[str, str, int, bytes]]:
+        """Yield ``(topic, msgtype, timestamp_ns, raw_cdr)`` in bag time order."""
         connections = self._connections(topics)
         try:
             for conn, timestamp, data in self._reader.messages(connections=connections):
@@ -121,8 +112,8 @@ class BagReader:
         except Exception as exc:
             raise BagError(_read_error(self.path, exc)) from None
 
-    def messages(self, topics=None):
-        """Yield :class:`BagMessage` tuples in bag time order (see :meth:`raw_messages`)."""
+    def messages(self, topics: Topics = None) -> Iterator[BagMessage]:
+        """Yield :class:`BagMessage` tuples in bag time order, of ``topics`` (default all)."""
         for topic, msgtype, timestamp, data in self.raw_messages(topics):
             try:
                 msg = decode_cdr(data, msgtype, self.typestore)
@@ -131,38 +122,33 @@ class BagReader:
                                f'{exc}') from None
             yield BagMessage(topic, msgtype, timestamp, msg)
 
-    def summary(self):
+    def summary(self) -> dict:
         """Return the dict of :func:`bag_summary`."""
+        topics = self.topics.values()
         return {
-            'path': str(self.path),
-            'storage': self.storage,
-            'version': self.version,
-            'ros_distro': self.ros_distro,
-            'message_count': self.message_count,
-            'start_ns': self.start_ns,
-            'end_ns': self.end_ns,
-            'duration': self.duration_ns * 1e-9,
-            'duration_ns': self.duration_ns,
-            'duration_s': self.duration_ns * 1e-9,
-            'topics': list(self.topics),
-            'types': {t.name: t.msgtype for t in self.topics.values()},
-            'counts': {t.name: t.message_count for t in self.topics.values()},
-            'qos': {t.name: t.offered_qos_profiles for t in self.topics.values()},
-            'type_hashes': {t.name: t.type_description_hash for t in self.topics.values()},
+            'path': str(self.path), 'storage': self.storage, 'version': self.version,
+            'ros_distro': self.ros_distro, 'message_count': self.message_count,
+            'start_ns': self.start_ns, 'end_ns': self.end_ns,
+            'duration': self.duration_ns * 1e-9, 'duration_ns': self.duration_ns,
+            'duration_s': self.duration_ns * 1e-9, 'topics': list(self.topics),
+            'types': {t.name: t.msgtype for t in topics},
+            'counts': {t.name: t.message_count for t in topics},
+            'qos': {t.name: t.offered_qos_profiles for t in topics},
+            'type_hashes': {t.name: t.type_description_hash for t in topics},
             'custom_data': dict(self.custom_data),
         }
 
-    def close(self):
+    def close(self) -> None:
         """Close the bag (idempotent)."""
         reader, self._reader = getattr(self, '_reader', None), None
         if reader is not None and reader.is_open:
             reader.close()
 
-    def __enter__(self):
+    def __enter__(self) -> 'BagReader':
         """Return the open reader."""
         return self
 
-    def __exit__(self, exc_type, exc_value, traceback):
+    def __exit__(self, exc_type, exc_value, traceback) -> bool:
         """Close the bag."""
         self.close()
         return False
@@ -180,27 +166,20 @@ class BagReader:
         return [c for c in self._reader.connections if c.topic in wanted]
 
 
-def open_bag(path, typestore=None):
+def open_bag(path: os.PathLike, typestore: Optional[Typestore] = None) -> BagReader:
     """Open the bag at ``path`` for reading; return a :class:`BagReader`."""
     return BagReader(path, typestore)
 
 
-def read_messages(path, topics=None, typestore=None):
+def read_messages(path: os.PathLike, topics: Topics = None,
+                  typestore: Optional[Typestore] = None) -> Iterator[BagMessage]:
     """Yield ``(topic, msgtype, bag_timestamp_ns, msg)`` of the bag at ``path`` in time order."""
     with BagReader(path, typestore) as bag:
         yield from bag.messages(topics)
 
 
-def bag_summary(path):
-    """
-    Describe the bag at ``path`` without reading its messages.
-
-    Returns a dict with ``path``, ``storage``, ``version``, ``ros_distro``,
-    ``message_count``, ``start_ns``, ``end_ns`` (first / last message), ``duration``
-    (seconds, same as ``duration_s``), ``duration_ns``,
-    ``topics`` (sorted names), ``types`` / ``counts`` / ``qos`` / ``type_hashes``
-    (per topic) and ``custom_data``.
-    """
+def bag_summary(path: os.PathLike) -> dict:
+    """Describe the bag at ``path`` without reading its messages (see the keys there)."""
     with BagReader(path) as bag:
         return bag.summary()
 
@@ -210,11 +189,10 @@ def _check_bag_path(path):
     if not path.exists():
         raise BagError(f'no bag at {path}: the path does not exist')
     if path.is_file():
-        storage = _STORAGE_BY_SUFFIX.get(path.suffix)
-        if storage is None:
+        if path.suffix not in _STORAGE_BY_SUFFIX:
             raise BagError(f'{path} is not a bag: expected a bag directory or a .mcap / .db3 '
                            f'file')
-        return storage, None
+        return _STORAGE_BY_SUFFIX[path.suffix], None
     if not path.is_dir():
         raise BagError(f'{path} is not a bag: not a directory or regular file')
     meta_path = path / 'metadata.yaml'

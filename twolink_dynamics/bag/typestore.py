@@ -1,50 +1,27 @@
 """
-ROS 2 Jazzy message types, and CDR decoding that accepts the bytes rclpy (Fast CDR) makes.
+ROS 2 Jazzy message types from rosbags' typestore, and a CDR decoder for rclpy's bytes.
 
-Everything here works without ROS: the message definitions come from the Jazzy typestore of
-``rosbags`` (``Stores.ROS2_JAZZY``), and messages are rosbags message objects (dataclasses
-whose float arrays are ``numpy`` arrays).
-
-Why a tolerant decoder: rclpy's ``serialize_message`` (rmw_fastrtps ``rmw_serialize``) sizes
-the buffer with the type support's *estimated* serialized size, and that estimate
-(``get_serialized_size_*`` of ``rosidl_typesupport_fastrtps_c``) adds the alignment padding
-of the element type before every sequence even when the sequence is empty, while Fast CDR
-itself writes no padding for an empty sequence.  So after an empty sequence of 8-byte
-elements (``float64[]``, ``int64[]``, ``uint64[]``) the estimate usually runs 4 bytes
-ahead of the data, and the buffer ends in that many bytes that were never written (their
-content is whatever was in memory): 8 for an effort-only ``sensor_msgs/msg/JointState``
-(empty ``position`` and ``velocity``), 12 for a trajectory point with positions only.
-The data before them is laid out exactly as rosbags expects; rosbags' ``deserialize_cdr``
-only rejects the message because more than 3 bytes are left over.
-
-:func:`decode_cdr` decodes with rosbags' generated deserializer for the type and then checks
-the length itself: it accepts the exact length, up to 3 bytes of 4-byte padding, and
-anything up to the Fast CDR size estimate (computed by :func:`fastcdr_estimated_size` from
-the decoded message and the typestore's field definitions) plus 3 bytes.  A wrong type or
-garbage still fails, either in the deserializer or in this check.
+rclpy (rmw_fastrtps) sizes a serialized message with Fast CDR's *estimate*, which counts the
+alignment of a sequence's element type even when the sequence is empty.  After an empty
+``float64[]`` the buffer therefore ends in 4 to 12 bytes never written (8 for an effort-only
+``sensor_msgs/msg/JointState``), and rosbags' ``deserialize_cdr`` rejects it.
+:func:`decode_cdr` decodes with rosbags' deserializer and accepts up to that estimate
+(:func:`fastcdr_estimated_size`) plus 3 bytes of padding; a wrong type or garbage still fails.
 """
 
 import functools
 import struct
+from typing import Any, Optional
 
 from rosbags.interfaces import Nodetype
 from rosbags.serde import SerdeError
 from rosbags.typesys import get_types_from_idl, get_types_from_msg, get_typestore, Stores
 from rosbags.typesys.base import TypesysError
+from rosbags.typesys.store import Typestore
 
-__all__ = [
-    'BagError',
-    'CdrDecodeError',
-    'decode_cdr',
-    'encode_cdr',
-    'fastcdr_estimated_size',
-    'has_type',
-    'jazzy_typestore',
-    'message_class',
-    'message_definition',
-    'new_jazzy_typestore',
-    'register_message_definition',
-]
+__all__ = ['BagError', 'CdrDecodeError', 'decode_cdr', 'encode_cdr', 'fastcdr_estimated_size',
+           'has_type', 'jazzy_typestore', 'message_class', 'message_definition',
+           'new_jazzy_typestore', 'register_message_definition']
 
 #: Size in bytes of the primitive CDR types (as ``sizeof`` in the C type support).
 _PRIMITIVE_SIZE = {
@@ -53,13 +30,13 @@ _PRIMITIVE_SIZE = {
     'int64': 8, 'uint64': 8, 'float64': 8, 'float128': 16,
 }
 
-#: The two CDR encapsulations ROS 2 uses: plain CDR big endian and little endian.
+#: CDR encapsulation header -> little endian (plain CDR, the two ROS 2 uses).
 _ENCAPSULATIONS = {b'\x00\x00': False, b'\x00\x01': True}
 
 #: Surplus bytes after the content that any CDR stream may carry (padding to 4 bytes).
 _PADDING_SLACK = 3
 
-_SEPARATOR = '=' * 80 + '\n'
+_IDL_SEPARATOR = '=' * 80 + '\n'
 
 
 class BagError(Exception):
@@ -70,54 +47,41 @@ class CdrDecodeError(BagError):
     """Serialized bytes that cannot be a message of the given type."""
 
 
-def new_jazzy_typestore():
+def new_jazzy_typestore() -> Typestore:
     """Return a fresh (unshared) rosbags typestore with every ROS 2 Jazzy message type."""
     return get_typestore(Stores.ROS2_JAZZY)
 
 
 @functools.lru_cache(maxsize=None)
-def jazzy_typestore():
+def jazzy_typestore() -> Typestore:
     """Return the shared rosbags typestore of ROS 2 Jazzy (do not register types into it)."""
     return new_jazzy_typestore()
 
 
-def has_type(msgtype, typestore=None):
+def has_type(msgtype: str, typestore: Optional[Typestore] = None) -> bool:
     """Tell whether ``msgtype`` (e.g. ``'sensor_msgs/msg/JointState'``) is known."""
-    store = typestore or jazzy_typestore()
-    return msgtype in store.fielddefs
+    return msgtype in (typestore or jazzy_typestore()).fielddefs
 
 
-def message_class(msgtype, typestore=None):
+def message_class(msgtype: str, typestore: Optional[Typestore] = None) -> type:
     """Return the rosbags message class of ``msgtype``, e.g. to build a message to encode."""
-    store = typestore or jazzy_typestore()
     try:
-        return store.types[msgtype]
+        return (typestore or jazzy_typestore()).types[msgtype]
     except KeyError:
         raise BagError(f'unknown message type {msgtype!r}') from None
 
 
-def message_definition(msgtype, typestore=None):
-    """
-    Return ``(ros2msg_text, rihs01_hash)`` of ``msgtype`` as rosbag2 stores them.
-
-    The text is the concatenated ``.msg`` definition with its dependencies (the MCAP
-    ``ros2msg`` schema encoding); the hash is the ``RIHS01_...`` type description hash that
-    rosbag2 Jazzy puts in ``metadata.yaml`` as ``type_description_hash``.
-    """
+def message_definition(msgtype: str, typestore: Optional[Typestore] = None) -> tuple[str, str]:
+    """Return ``(ros2msg_text, rihs01_hash)`` of ``msgtype`` as rosbag2 stores them."""
     store = typestore or jazzy_typestore()
     if msgtype not in store.fielddefs:
         raise BagError(f'unknown message type {msgtype!r}')
-    text, _ = store.generate_msgdef(msgtype, ros_version=2)
-    return text, store.hash_rihs01(msgtype)
+    return store.generate_msgdef(msgtype, ros_version=2)[0], store.hash_rihs01(msgtype)
 
 
-def register_message_definition(typestore, msgtype, text, encoding='ros2msg'):
-    """
-    Add ``msgtype`` and its dependencies from a bag's schema text to ``typestore``.
-
-    ``encoding`` is the MCAP schema encoding (``'ros2msg'`` or ``'ros2idl'``).  Types the
-    store knows already are left alone.  Raises :class:`BagError` if the text cannot be parsed.
-    """
+def register_message_definition(typestore: Typestore, msgtype: str, text: str,
+                                encoding: str = 'ros2msg') -> None:
+    """Add ``msgtype`` and its dependencies from a bag's schema (ros2msg or ros2idl text)."""
     if msgtype in typestore.fielddefs:
         return
     try:
@@ -125,10 +89,10 @@ def register_message_definition(typestore, msgtype, text, encoding='ros2msg'):
             types = get_types_from_msg(text, msgtype)
         elif encoding == 'ros2idl':
             types = {}
-            parts = text.split(_SEPARATOR)[1:] if text.startswith(_SEPARATOR) else [text]
+            parts = text.split(_IDL_SEPARATOR)[1:] if text.startswith(_IDL_SEPARATOR) else [text]
             for part in parts:
-                body = part.split('\n', 1)[1] if part.startswith('IDL: ') else part
-                types.update(get_types_from_idl(body))
+                types.update(get_types_from_idl(
+                    part.split('\n', 1)[1] if part.startswith('IDL: ') else part))
         else:
             raise BagError(f'unsupported message definition encoding {encoding!r} for '
                            f'{msgtype!r}')
@@ -137,30 +101,23 @@ def register_message_definition(typestore, msgtype, text, encoding='ros2msg'):
         raise BagError(f'cannot parse the message definition of {msgtype!r}: {exc}') from None
 
 
-def encode_cdr(msg, msgtype=None, typestore=None):
-    """
-    Serialize a rosbags message object to little-endian CDR bytes (with encapsulation).
-
-    ``msgtype`` defaults to the message's own ``__msgtype__``.  The bytes are exactly as long
-    as their content (rclpy's ``deserialize_message`` and every ROS 2 tool accept them).
-    """
-    store = typestore or jazzy_typestore()
+def encode_cdr(msg: Any, msgtype: Optional[str] = None,
+               typestore: Optional[Typestore] = None) -> bytes:
+    """Serialize a rosbags message to little-endian CDR bytes, exactly as long as needed."""
     msgtype = msgtype or msg.__msgtype__
     try:
-        return bytes(store.serialize_cdr(msg, msgtype))
+        return bytes((typestore or jazzy_typestore()).serialize_cdr(msg, msgtype))
     except (SerdeError, TypesysError, KeyError, AttributeError, TypeError, ValueError) as exc:
         raise BagError(f'cannot serialize a {msgtype!r} message: {exc}') from None
 
 
-def decode_cdr(raw, msgtype, typestore=None, check_size=True):
+def decode_cdr(raw: bytes, msgtype: str, typestore: Optional[Typestore] = None,
+               check_size: bool = True) -> Any:
     """
     Decode CDR bytes (with their 4-byte encapsulation header) into a rosbags message.
 
-    Accepts the bytes rclpy / Fast CDR produce for messages with empty ``float64[]`` and
-    other 8-byte sequences (see the module docstring), which rosbags' own
-    ``deserialize_cdr`` rejects.  With ``check_size`` (the default) the length of ``raw``
-    must lie between the decoded content and the Fast CDR size estimate plus 3 bytes;
-    anything longer raises :class:`CdrDecodeError`, as does undecodable content.
+    With ``check_size`` bytes beyond the Fast CDR size estimate plus 3 raise
+    :class:`CdrDecodeError`, as does undecodable content.
     """
     store = typestore or jazzy_typestore()
     data = memoryview(raw)
@@ -191,14 +148,9 @@ def decode_cdr(raw, msgtype, typestore=None, check_size=True):
     return message
 
 
-def fastcdr_estimated_size(msg, msgtype=None, typestore=None):
-    """
-    Return the serialized length rclpy / rmw_fastrtps report for ``msg`` (header included).
-
-    This is ``4 + get_serialized_size_<type>(msg, 0)`` of ``rosidl_typesupport_fastrtps_c``:
-    like the real CDR size, except that the alignment of a sequence's element type is counted
-    even when the sequence is empty.
-    """
+def fastcdr_estimated_size(msg: Any, msgtype: Optional[str] = None,
+                           typestore: Optional[Typestore] = None) -> int:
+    """Return the length rclpy reports for ``msg``: ``4 + get_serialized_size_<type>``."""
     store = typestore or jazzy_typestore()
     return 4 + _estimate_struct(store, msgtype or msg.__msgtype__, msg, 0)
 
@@ -230,7 +182,7 @@ def _estimate_field(store, desc, value, pos):
         pos += _align(pos, 4) + 4
         length = len(value)
     if subdesc[0] == Nodetype.BASE and subdesc[1][0] != 'string':
-        size = _PRIMITIVE_SIZE[subdesc[1][0]]
+        size = _PRIMITIVE_SIZE[subdesc[1][0]]  # aligned even when empty: the estimate's quirk
         return pos + _align(pos, size) + length * size
     for item in value:
         pos = _estimate_field(store, subdesc, item, pos)
