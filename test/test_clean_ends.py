@@ -144,7 +144,10 @@ def start_run_case(domain_id, tmp_path):
 def test_every_node_ends_when_run_case_is_signalled(sig, start_run_case):
     """Mid-run, a signal to run_case (even SIGKILL) ends every node; the bag says PARTIAL."""
     run = start_run_case('fig05', '--rate', '50')
-    children = run.wait_for_nodes(NODE_MODULES)  # trajectory_node up: the motion is on
+    children = run.wait_for_nodes(NODE_MODULES)
+    # The nodes start together; once the recorder has opened the bag, the run is on.
+    assert wait_until(lambda: (run.bags / 'fig05' / 'metadata.yaml').exists()
+                      or run.process.poll() is not None, 90.0), run.output()
     os.kill(run.pid, sig)
     gone = wait_until(lambda: not any(alive(pid) for pid in children), 60.0)
     assert gone, f'still running after {sig.name}: ' + ', '.join(
@@ -243,3 +246,23 @@ def test_a_killed_recorder_leaves_a_bag_marked_partial(ros_graph, tmp_path):
     with BagReader(bag) as reader:
         assert reader.custom_data[COMPLETE_KEY] == 'false'
         assert 'never closed' in reader.custom_data[REASON_KEY]
+
+
+@pytest.mark.ros
+def test_a_second_run_case_on_the_domain_is_refused(start_run_case):
+    """Two run_case on one domain: the second names the domain and ends its nodes."""
+    first = start_run_case('fig22', 'fig36')
+    first.wait_for_nodes(NODE_MODULES)
+    assert wait_until(lambda: (first.bags / 'fig22' / 'metadata.yaml').exists()
+                      or first.process.poll() is not None, 90.0), first.output()
+    second = start_run_case('fig36')
+    children = second.wait_for_nodes(NODE_MODULES)
+    assert second.process.wait(180) == 1, second.output()
+    _out, err = second.output()
+    assert 'domain' in err and '2 nodes named' in err and 'Traceback' not in err, err
+    assert wait_until(lambda: not any(alive(pid) for pid in children), 60.0)
+    # The first run either ends clean or fails saying why; it never hangs or crashes.
+    code = first.process.wait(180)
+    out, err = first.output()
+    assert code in (0, 1) and 'Traceback' not in err, (code, out, err)
+    assert code == 0 or 'domain' in err, err

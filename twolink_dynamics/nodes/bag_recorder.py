@@ -11,12 +11,26 @@ killed leaves a bag that says so), and :meth:`BagRecorder.close` writes the verd
 recorded topic except ``/diagnostics`` holds exactly that many messages; fewer means the
 recording was cut short, more that a second publisher was on the graph.  Without it the
 recorder cannot tell and writes ``"unknown"``.
+
+One recorder, many bags (docs/main_job.md): ``output``, ``overwrite``, ``expected_samples``
+and the run parameters (every parameter that is not the recorder's own) can be set while it
+runs; they describe the *next* bag.  The ``~/split_bag`` service (std_srvs/srv/Trigger) then
+takes what has already arrived, closes the current bag with its verdict and goes on recording
+into a new bag at ``output``, as ``ros2 bag record``'s ``~/split_bagfile`` goes on into a new
+file.
 """
 
+import array
 import json
+import os
+import time
 
+from rcl_interfaces.msg import ParameterDescriptor, SetParametersResult
+from rclpy.exceptions import InvalidHandle
 from rclpy.node import Node
+from rclpy.parameter import Parameter
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+from std_srvs.srv import Trigger
 
 from ..bag.completeness import incomplete_marks, verdict_marks
 from ..bag.typestore import BagError
@@ -36,6 +50,10 @@ OWN_PARAMETERS = {'topics', 'output', 'storage', 'overwrite', 'flush_period', 'e
                   'expected_samples'}
 #: Topics that ``expected_samples`` does not apply to (their count depends on timing).
 UNCOUNTED_TOPICS = {'/diagnostics'}
+#: A split takes queued messages until none has come for this long [s] (or all expected).
+SPLIT_QUIET_PERIOD = 0.3
+#: ... but for at most this long [s].
+SPLIT_DRAIN_LIMIT = 5.0
 
 
 class BagRecorder(Node):
@@ -54,15 +72,18 @@ class BagRecorder(Node):
             raise ParameterError("parameter 'topics' is empty; name at least one topic to "
                                  'record')
         self.topic_names = [self.resolve_topic_name(t) for t in topics]
-        output = declare(self, 'output', '', 'bag directory to write (required)')
+        output = declare(self, 'output', '', 'bag directory to write (required); set while '
+                         'recording: the bag ~/split_bag starts next', read_only=False)
         storage = declare(self, 'storage', 'mcap', 'mcap (default, as Jazzy) or sqlite3')
-        overwrite = declare(self, 'overwrite', False, 'replace a bag already at output')
+        overwrite = declare(self, 'overwrite', False, 'replace a bag already at output',
+                            read_only=False)
         flush_period = declare(self, 'flush_period', 0.5, 'write to disk at least this '
                                'often [s]')
         discovery = declare(self, 'discovery_period', 0.1, 'look for new topics this often [s]')
         self.expected_samples = declare(
             self, 'expected_samples', 0, 'messages every recorded topic except /diagnostics '
-            'must hold for the bag to be marked complete (0: unknown)', 0, 2**31 - 1)
+            'must hold for the bag to be marked complete (0: unknown); set while recording: '
+            'for the bag ~/split_bag starts next', 0, 2**31 - 1, read_only=False)
         self.executor_kind = declare(self, 'executor', 'single_threaded',
                                      f'executor to spin with: one of {EXECUTORS}')
         self.passed_through = self._declare_passed_through()
@@ -73,22 +94,33 @@ class BagRecorder(Node):
         if not 0.0 < flush_period <= 10.0:
             raise ParameterError(f"parameter 'flush_period' must be in (0, 10] s, got "
                                  f'{flush_period!r}')
+        self.storage = storage
+        self.flush_period = flush_period
         try:
-            self.writer = BagWriter(output, storage=storage, overwrite=overwrite,
-                                    custom_data={**self.run_parameters(),
-                                                 **incomplete_marks()},
-                                    flush_interval=flush_period)
+            self.writer = self.open_bag(output, overwrite)
         except BagError as exc:
             raise ParameterError(str(exc)) from None
         self.output = output
+        #: Messages received per topic for the current bag.
         self.received = {}
+        #: Topic -> (type name, offered QoS yaml) of every topic subscribed (or refused: None).
+        self.topic_types = {}
+        self.subscriptions_by_topic = {}
         self.failed = None
         self.done = None
         self.exit_code = 0
         self.flush_timer = self.create_timer(flush_period, self.flush)
         self.discovery_timer = self.create_timer(discovery, self.discover)
+        self.add_on_set_parameters_callback(self.on_set_parameters)
+        self.split_service = self.create_service(Trigger, '~/split_bag', self.on_split_bag)
         self.get_logger().info(f'recording {self.topic_names} to {output} ({storage})')
         self.discover()
+
+    def open_bag(self, output, overwrite):
+        """Open a bag at ``output``, marked incomplete, with the run parameters as they are."""
+        return BagWriter(output, storage=self.storage, overwrite=overwrite,
+                         custom_data={**self.run_parameters(), **incomplete_marks()},
+                         flush_interval=self.flush_period)
 
     def _declare_passed_through(self):
         """Declare, as given, every override that is not the recorder's own; return them."""
@@ -102,9 +134,43 @@ class BagRecorder(Node):
                 values[name] = []
                 continue
             if not self.has_parameter(name):
-                self.declare_parameter(name, value)
+                # Dynamically typed: the next bag's run may give it another type, or none.
+                self.declare_parameter(name, value, ParameterDescriptor(dynamic_typing=True))
             values[name] = self.get_parameter(name).value
         return values
+
+    def on_set_parameters(self, parameters):
+        """Check a new ``output`` at once; keep the run parameters for the next bag."""
+        changes = {p.name: p for p in parameters}
+        output = changes['output'].value if 'output' in changes else None
+        if output is not None:
+            overwrite = (changes['overwrite'].value if 'overwrite' in changes
+                         else self.get_parameter('overwrite').value)
+            problem = self.next_output_problem(output, overwrite)
+            if problem:
+                return SetParametersResult(successful=False, reason=problem)
+        for name, parameter in changes.items():
+            if name in OWN_PARAMETERS or name.startswith('qos_overrides'):
+                continue
+            if parameter.type_ == Parameter.Type.NOT_SET:
+                self.passed_through.pop(name, None)   # deleted: not in the next bag
+            else:
+                value = parameter.value
+                self.passed_through[name] = (
+                    list(value) if isinstance(value, (list, tuple, array.array)) else value)
+        return SetParametersResult(successful=True)
+
+    def next_output_problem(self, output, overwrite):
+        """Return why ``output`` cannot be the next bag, or '' if it can."""
+        if not output:
+            return "parameter 'output' (the next bag directory) must not be empty"
+        if os.path.abspath(output) == os.path.abspath(self.output):
+            return f'{output} is the bag being recorded; give the next bag another directory'
+        if os.path.lexists(output) and not overwrite and not (
+                os.path.isdir(output) and not os.listdir(output)):
+            return (f'{output} already exists; choose another directory or set overwrite '
+                    'to replace it')
+        return ''
 
     def run_parameters(self):
         """Every parameter the recorder was given that is not its own: robot, case, rate."""
@@ -140,19 +206,19 @@ class BagRecorder(Node):
         """Subscribe to every wanted topic that now has a publisher."""
         types = dict(self.get_topic_names_and_types())
         for topic in self.topic_names:
-            if topic in self.received or topic not in types:
+            if topic in self.topic_types or topic not in types:
                 continue
             type_name = types[topic][0]
             publishers = self.get_publishers_info_by_topic(topic)
             if not publishers:
                 continue
+            offered = qos_to_yaml([p.qos_profile for p in publishers])
             try:
                 msg_class = message_class(type_name)
-                self.writer.add_topic(topic, type_name,
-                                      qos_to_yaml([p.qos_profile for p in publishers]))
+                self.writer.add_topic(topic, type_name, offered)
             except (ValueError, BagError) as exc:
                 self.get_logger().error(f'cannot record {topic}: {exc}')
-                self.received[topic] = 0
+                self.topic_types[topic] = None
                 continue
             reliable = all(p.qos_profile.reliability == ReliabilityPolicy.RELIABLE
                            for p in publishers)
@@ -167,17 +233,19 @@ class BagRecorder(Node):
                 else ReliabilityPolicy.BEST_EFFORT,
                 durability=DurabilityPolicy.TRANSIENT_LOCAL if latched
                 else DurabilityPolicy.VOLATILE)
-            self.received[topic] = 0
-            self.create_subscription(msg_class, topic, self._writer_for(topic), qos, raw=True)
+            self.topic_types[topic] = (type_name, offered)
+            self.received.setdefault(topic, 0)
+            self.subscriptions_by_topic[topic] = self.create_subscription(
+                msg_class, topic, self._writer_for(topic), qos, raw=True)
             self.get_logger().info(f'subscribed to {topic} [{type_name}]')
-        if all(t in self.received for t in self.topic_names):
+        if all(t in self.topic_types for t in self.topic_names):
             self.discovery_timer.cancel()
 
     def _writer_for(self, topic):
         clock = self.get_clock()
 
         def write(raw):
-            self.received[topic] += 1
+            self.received[topic] = self.received.get(topic, 0) + 1
             if self.failed is not None:
                 return
             try:
@@ -185,6 +253,74 @@ class BagRecorder(Node):
             except BagError as exc:
                 self.fail(exc)
         return write
+
+    def take_queued(self):
+        """Write every message already queued in the subscriptions; return how many."""
+        taken = 0
+        for topic, subscription in self.subscriptions_by_topic.items():
+            write = self._writer_for(topic)
+            while True:
+                try:
+                    with subscription.handle:
+                        message = subscription.handle.take_message(subscription.msg_type,
+                                                                   subscription.raw)
+                except InvalidHandle:
+                    break
+                if message is None:
+                    break
+                write(message[0])
+                taken += 1
+        return taken
+
+    def expected_reached(self):
+        """Tell whether every counted topic has received ``expected_samples`` (if set)."""
+        counted = [t for t in self.topic_names if t not in UNCOUNTED_TOPICS]
+        return bool(self.expected_samples) and all(
+            self.received.get(t, 0) >= self.expected_samples for t in counted)
+
+    def drain(self):
+        """Take what has arrived: until every expected sample is in, or nothing comes."""
+        quiet_since = time.monotonic()
+        deadline = quiet_since + SPLIT_DRAIN_LIMIT
+        while True:
+            if self.take_queued():
+                quiet_since = time.monotonic()
+            now = time.monotonic()
+            if (self.expected_reached() or now - quiet_since >= SPLIT_QUIET_PERIOD
+                    or now >= deadline):
+                return
+            time.sleep(0.005)
+
+    def on_split_bag(self, _request, response):
+        """Close the current bag (with its verdict) and go on recording into ``output``."""
+        output = self.get_parameter('output').value
+        overwrite = self.get_parameter('overwrite').value
+        problem = self.next_output_problem(output, overwrite)
+        if not problem and self.failed is not None:
+            problem = f'recording has failed ({self.failed}); no new bag is started'
+        if problem:
+            response.success, response.message = False, f'not split: {problem}'
+            return response
+        self.drain()
+        try:
+            writer = self.open_bag(output, overwrite)
+            for topic, known in self.topic_types.items():
+                if known is not None:
+                    writer.add_topic(topic, *known)
+        except BagError as exc:
+            response.success = False
+            response.message = f'not split: {exc}; still recording to {self.output}'
+            return response
+        closed = self.output
+        complete, reason = self.close()
+        self.writer, self.output = writer, output
+        self.expected_samples = self.get_parameter('expected_samples').value
+        self.received = dict.fromkeys(self.received, 0)
+        response.success = True
+        response.message = (f'closed {closed} (complete: {complete}'
+                            + (f': {reason}' if reason else '') + f'); recording to {output}')
+        self.get_logger().info(f'recording to {output}')
+        return response
 
     def activity(self):
         """Return the number of messages received so far (for draining at shutdown)."""
@@ -203,7 +339,11 @@ class BagRecorder(Node):
         self.get_logger().error(f'recording stopped: {exc}')
 
     def close(self):
-        """Mark the bag complete or partial, close it (also on SIGINT/SIGTERM), log counts."""
+        """
+        Mark the bag complete or partial, close it (also on SIGINT/SIGTERM), log counts.
+
+        Returns ``(complete, reason)``, the verdict written.
+        """
         complete, reason = self.completeness()
         try:
             if self.failed is None:
@@ -217,6 +357,7 @@ class BagRecorder(Node):
         self.get_logger().info(f'bag {self.output} closed: received {self.received}, '
                                f'written {counts}; complete: {complete}'
                                + (f' ({reason})' if reason else ''))
+        return complete, reason
 
 
 def _counts_text(counts, expected, topics):

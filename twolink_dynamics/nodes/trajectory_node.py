@@ -1,13 +1,24 @@
-"""trajectory_node: publishes the paper's bang-bang motion as joint setpoints."""
+"""
+trajectory_node: publishes the paper's bang-bang motion as joint setpoints.
+
+By default it plays one motion and exits (``hold_goal`` keeps it publishing the goal). With
+``motion_service:=true`` it stays up and plays a motion each time its ``~/start_motion``
+service (std_srvs/srv/Trigger) is called; the motion parameters (``case``,
+``start_positions``, ``goal_positions``, ``duration``, ``average_speed``, ``peak_speed``) can
+then be changed between motions through the standard parameter services, are validated
+together when they are set, and are refused while a motion plays (docs/main_job.md).
+"""
 
 from fractions import Fraction
 
 from builtin_interfaces.msg import Duration
+from rcl_interfaces.msg import SetParametersResult
 from rclpy.duration import Duration as RclDuration
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.task import Future
 from sensor_msgs.msg import JointState
+from std_srvs.srv import Trigger
 from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
 
 from ..model.bang_bang_profile import bang_bang_profile, sample_count
@@ -17,6 +28,10 @@ from ..ros.params import declare, declare_joint_names, ParameterError
 from ..ros.qos import STREAM_QOS
 from ..ros.stamps import ns_to_time
 
+#: The parameters that describe a motion; with motion_service they can change between motions.
+MOTION_PARAMETERS = ('case', 'start_positions', 'goal_positions', 'duration', 'average_speed',
+                     'peak_speed')
+
 
 class TrajectoryNode(Node):
     """Publishes samples t_k = k / rate, k = 0..N, of eqs. (3.5)-(3.9), stamped start + t_k."""
@@ -25,22 +40,27 @@ class TrajectoryNode(Node):
 
     def __init__(self):
         super().__init__(self.NODE_NAME)
+        self.motion_service = declare(
+            self, 'motion_service', False, 'stay up and play a motion each time '
+            '~/start_motion (std_srvs/srv/Trigger) is called, with the motion parameters as '
+            'they stand then (they can be set between motions); no motion starts by itself')
+        fixed = not self.motion_service
         self.joint_names = declare_joint_names(self, count=None)
         case = declare(self, 'case', '', 'paper case to run (fig05 ... fig36); explicit '
-                       'start_positions, goal_positions and duration override its values')
-        if case and len(self.joint_names) != 2:
-            raise ParameterError(f"parameter 'case' is a motion of the paper's two joints, "
-                                 f'but joint_names has {len(self.joint_names)}')
+                       'start_positions, goal_positions and duration override its values',
+                       read_only=fixed)
         start = declare(self, 'start_positions', Parameter.Type.DOUBLE_ARRAY,
-                        'start position of each joint [rad or m]')
+                        'start position of each joint [rad or m]', read_only=fixed)
         goal = declare(self, 'goal_positions', Parameter.Type.DOUBLE_ARRAY,
-                       'goal position of each joint [rad or m]')
+                       'goal position of each joint [rad or m]', read_only=fixed)
         duration = declare(self, 'duration', 0.0, 'motion duration T [s]; 0: from a speed '
-                           'or the case', 0.0, 1e6)
+                           'or the case', 0.0, 1e6, read_only=fixed)
         average_speed = declare(self, 'average_speed', 0.0, 'average speed of the joint with '
-                                'the largest travel [rad/s]; 0: unused', 0.0, 1e3)
+                                'the largest travel [rad/s]; 0: unused', 0.0, 1e3,
+                                read_only=fixed)
         peak_speed = declare(self, 'peak_speed', 0.0, 'peak speed of the joint with the '
-                             'largest travel [rad/s]; 0: unused', 0.0, 1e3)
+                             'largest travel [rad/s]; 0: unused', 0.0, 1e3,
+                             read_only=fixed)
         self.rate = declare(self, 'rate', 100.0, 'publish rate [Hz]', 0.1, 10000.0)
         self.wait_for_subscribers = declare(
             self, 'wait_for_subscribers', 1, 'start once joint_setpoints has this many '
@@ -53,6 +73,11 @@ class TrajectoryNode(Node):
             0.0, 3600.0)
         self.hold_goal = declare(self, 'hold_goal', False, 'after the motion, keep '
                                  'publishing the goal at the rate instead of exiting')
+        self.motion_gap = declare(
+            self, 'motion_gap', 0.6, 'with motion_service: the first sample of a motion is '
+            'stamped at least this long [s] after the last sample of the one before (more '
+            "than dynamics_node's max_gap, 0.5 s, so that it starts a new stream)", 0.0,
+            3600.0)
         self.executor_kind = declare(self, 'executor', 'single_threaded',
                                      f'executor to spin with: one of {EXECUTORS}')
         self.whole_trajectory_topic = declare(
@@ -60,14 +85,17 @@ class TrajectoryNode(Node):
             'as one JointTrajectory here (every point with its time_from_start, stamp 0: '
             'start on receipt), e.g. /joint_trajectory_controller/joint_trajectory; the '
             'motion starts once it has a subscriber')
-        self.case = case
+        if self.motion_service and self.hold_goal:
+            raise ParameterError("parameters 'motion_service' and 'hold_goal' exclude each "
+                                 'other: a held goal never ends, so no next motion could start')
+        self._motion_values = {
+            'case': case, 'start_positions': start, 'goal_positions': goal,
+            'duration': duration, 'average_speed': average_speed, 'peak_speed': peak_speed}
+        self._rate_fraction = Fraction(self.rate).limit_denominator(1_000_000)
         try:
-            self.start, self.goal, self.duration = resolve_motion(
-                case, start, goal, duration, average_speed, peak_speed, len(self.joint_names))
+            self.use_motion(self.resolve(self._motion_values))
         except MotionError as exc:
             raise ParameterError(str(exc)) from None
-        self.last_index = sample_count(self.duration, self.rate)
-        self._rate_fraction = Fraction(self.rate).limit_denominator(1_000_000)
 
         self.state_publisher = self.create_publisher(JointState, 'joint_setpoints', STREAM_QOS)
         self.trajectory_publisher = self.create_publisher(
@@ -75,15 +103,99 @@ class TrajectoryNode(Node):
         self.whole_trajectory_publisher = (
             self.create_publisher(JointTrajectory, self.whole_trajectory_topic, STREAM_QOS)
             if self.whole_trajectory_topic else None)
-        self.done = Future()
+        self.done = None if self.motion_service else Future()
         self.exit_code = 0
         self.next_index = 0
         self.start_ns = None
+        #: Stamp [ns] of the last sample of the motion before (motion_service), or None.
+        self.previous_last_ns = None
+        self.playing = False
+        self.timer = None
+        self.get_logger().info(self.motion_text())
+        if self.motion_service:
+            self.add_on_set_parameters_callback(self.on_set_parameters)
+            self.start_service = self.create_service(
+                Trigger, '~/start_motion', self.on_start_motion)
+            self.get_logger().info(
+                f'motion service: call {self.start_service.srv_name} (std_srvs/srv/Trigger) '
+                'to play the motion; set the motion parameters between motions')
+        else:
+            self.begin_motion()
+
+    def resolve(self, values):
+        """Resolve a motion from motion parameter values (an empty array: not given)."""
+        def given(name):
+            value = values[name]
+            return None if value is None or len(value) == 0 else list(value)
+        case = values['case']
+        if case and len(self.joint_names) != 2:
+            raise MotionError(f"parameter 'case' is a motion of the paper's two joints, "
+                              f'but joint_names has {len(self.joint_names)}')
+        return resolve_motion(case, given('start_positions'), given('goal_positions'),
+                              values['duration'], values['average_speed'],
+                              values['peak_speed'], len(self.joint_names))
+
+    def use_motion(self, motion):
+        """Make ``motion`` the one the next start plays."""
+        self.case = self._motion_values['case']
+        self.start, self.goal, self.duration = motion
+        self.last_index = sample_count(self.duration, self.rate)
+
+    def motion_text(self):
+        """Describe the motion in one line for the log and the service's answer."""
+        return (f'{self.case or "motion"}: {self.start} -> {self.goal} rad in '
+                f'{self.duration} s, {self.last_index + 1} samples at {self.rate} Hz')
+
+    def busy_text(self):
+        """Say what the node is doing while a motion is on (for a refusal)."""
+        if self.start_ns is None:
+            return f'{self.case or "a motion"} is waiting for its subscribers'
+        return (f'{self.case or "a motion"} is playing ({self.next_index} of '
+                f'{self.last_index + 1} samples published)')
+
+    def on_set_parameters(self, parameters):
+        """Validate new motion parameters together; refuse them while a motion is on."""
+        changed = {p.name: p.value for p in parameters if p.name in MOTION_PARAMETERS}
+        if not changed:
+            return SetParametersResult(successful=True)
+        if self.playing:
+            return SetParametersResult(
+                successful=False, reason=f'{self.busy_text()}: set the motion parameters '
+                'once it has ended')
+        values = {**self._motion_values, **changed}
+        try:
+            motion = self.resolve(values)
+        except MotionError as exc:
+            return SetParametersResult(successful=False, reason=f'refused: {exc}')
+        self._motion_values = values
+        self.use_motion(motion)
+        self.get_logger().info(f'next motion: {self.motion_text()}')
+        return SetParametersResult(successful=True)
+
+    def on_start_motion(self, _request, response):
+        """Start the motion the parameters describe (refused while one is on)."""
+        if self.playing:
+            response.success = False
+            response.message = f'{self.busy_text()}; call again once it has ended'
+            return response
+        self.begin_motion()
+        response.success = True
+        response.message = f'starting {self.motion_text()}'
+        if self.wait_for_subscribers or self.wait_for_trajectory_subscribers:
+            response.message += ', once ' + self.subscribers_text(*self.wanted_subscribers()) \
+                + ' are matched'
+        return response
+
+    def begin_motion(self):
+        """Play the motion from sample 0 once the subscribers are there."""
+        self.playing = True
+        self.next_index = 0
+        self.start_ns = None
         self._wait_start = self.get_clock().now()
+        if self.motion_service:
+            self.get_logger().info(f'starting {self.motion_text()}')
+        # A timer per motion: an idle node (motion_service) has no timer waking it up.
         self.timer = self.create_timer(1.0 / self.rate, self.on_timer)
-        self.get_logger().info(
-            f'{case or "motion"}: {self.start} -> {self.goal} rad in {self.duration} s, '
-            f'{self.last_index + 1} samples at {self.rate} Hz')
         if self.wait_for_subscribers or self.wait_for_trajectory_subscribers:
             self.get_logger().info(f'waiting up to {self.subscriber_timeout} s for '
                                    + self.subscribers_text(*self.wanted_subscribers()))
@@ -139,15 +251,19 @@ class TrajectoryNode(Node):
                         f'timed out after {self.subscriber_timeout} s waiting for '
                         + self.subscribers_text(*self.wanted_subscribers()) + '; have '
                         + self.subscribers_text(*self.matched_subscribers()))
-                    self.exit_code = 1
-                    self.done.set_result(False)
+                    self.stop_timer()
+                    if self.motion_service:
+                        self.get_logger().error('the motion was not played; call '
+                                                f'{self.start_service.srv_name} again')
+                    else:
+                        self.exit_code = 1
+                        self.done.set_result(False)
                 return
             self.start_ns = now.nanoseconds
-            if self.whole_trajectory_publisher is not None:
-                self.whole_trajectory_publisher.publish(self.whole_trajectory())
-                self.get_logger().info(
-                    f'published the whole motion ({self.last_index + 1} points) on '
-                    f'{self.whole_trajectory_publisher.topic_name}')
+            if self.previous_last_ns is not None:
+                # A listener (dynamics_node: max_gap) must see a new stream, not a jump.
+                self.start_ns = max(self.start_ns, self.previous_last_ns
+                                    + int(round(self.motion_gap * 1e9)))
             if self.wait_for_subscribers or self.wait_for_trajectory_subscribers:
                 self.get_logger().info(self.subscribers_text(*self.matched_subscribers())
                                        + ' matched: starting the motion')
@@ -157,6 +273,11 @@ class TrajectoryNode(Node):
         if not self.hold_goal:
             due = min(due, self.last_index)
         if due >= self.next_index:
+            if self.next_index == 0 and self.whole_trajectory_publisher is not None:
+                self.whole_trajectory_publisher.publish(self.whole_trajectory())
+                self.get_logger().info(
+                    f'published the whole motion ({self.last_index + 1} points) on '
+                    f'{self.whole_trajectory_publisher.topic_name}')
             self.publish_samples(self.next_index, due)
             self.next_index = due + 1
         if not self.hold_goal and self.next_index > self.last_index:
@@ -185,16 +306,35 @@ class TrajectoryNode(Node):
                 time_from_start=Duration(sec=0, nanosec=0))]
             self.trajectory_publisher.publish(trajectory)
 
-    def finish(self):
+    def stop_timer(self):
+        """End the motion's timer; the node is idle again."""
         self.timer.cancel()
+        self.destroy_timer(self.timer)
+        self.timer = None
+        self.playing = False
+
+    def finish(self):
+        self.stop_timer()
+        self.previous_last_ns = self.start_ns + self.offset_ns(self.last_index)
+        if self.motion_service:
+            # The node stays up and DDS keeps resending what is not acknowledged yet; its
+            # services must not wait for that (an acknowledgement can take a heartbeat).
+            self.get_logger().info(f'published {self.last_index + 1} samples; done, waiting '
+                                   f'for the next call of {self.start_service.srv_name}')
+            return
+        # About to exit: what is still in flight must not be lost with the process.
+        self.wait_for_acknowledgements()
+        self.get_logger().info(f'published {self.last_index + 1} samples; done')
+        self.done.set_result(True)
+
+    def wait_for_acknowledgements(self):
+        """Wait (10 s at most) until every subscriber has acknowledged every sample."""
         for publisher in (self.state_publisher, self.trajectory_publisher,
                           self.whole_trajectory_publisher):
             if publisher is not None and not publisher.wait_for_all_acked(
                     RclDuration(seconds=10.0)):
                 self.get_logger().warning(
                     f'not every subscriber of {publisher.topic_name} acknowledged the motion')
-        self.get_logger().info(f'published {self.last_index + 1} samples; done')
-        self.done.set_result(True)
 
 
 def main(args=None):

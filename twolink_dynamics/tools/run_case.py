@@ -1,15 +1,21 @@
 """
 The main job: run paper cases through the real ROS graph and report peak torques.
 
-Each case starts ``dynamics_node`` and ``trajectory_node`` as separate processes on an
-isolated graph, collects every message they publish, checks that nothing was lost and prints
-the peak |ACC|, |CENT|, |COR|, |GRV| and |TOTAL| per joint.
+One graph serves every case of a run (docs/main_job.md): ``bag_recorder``, ``dynamics_node``
+and ``trajectory_node`` start once, as separate processes on an isolated graph, and the
+cases are driven through standard ROS interfaces: trajectory_node runs with
+``motion_service:=true`` (each case's motion is set through its parameter service, then
+``~/start_motion`` plays it), and bag_recorder's ``~/split_bag`` closes one case's bag and
+opens the next (its ``output``, ``expected_samples`` and run parameters set before).  The
+tool collects every message they publish, checks that nothing was lost and prints the peak
+|ACC|, |CENT|, |COR|, |GRV| and |TOTAL| per joint.
 
-Every run is checked (docs/reliability.md): each data topic must have received exactly N + 1
-samples, each stamp once (a second graph on the same domain duplicates them), and the bag
-must hold exactly what the run's own subscriber received.  SIGINT, SIGTERM and SIGHUP stop
-every node and exit 128 + the signal (130 for Ctrl-C) with one line; a bag cut short says
-so in its metadata.
+Every case is checked (docs/reliability.md): each data topic must have received exactly
+N + 1 samples, each stamp once (a second graph on the same domain duplicates them), and the
+case's bag must hold exactly what the run's own subscriber received; at the end
+dynamics_node's /diagnostics must report every sample accepted, none rejected or missed, and
+one stream per case.  SIGINT, SIGTERM and SIGHUP stop every node and exit 128 + the signal
+(130 for Ctrl-C) with one line; a bag cut short says so in its metadata.
 """
 
 import argparse
@@ -17,35 +23,51 @@ import os
 import sys
 import tempfile
 import time
-from typing import NamedTuple
+from typing import NamedTuple, Optional
 
+from rcl_interfaces.srv import SetParametersAtomically
 import rclpy
 from rclpy.executors import SingleThreadedExecutor
+from rclpy.parameter import Parameter
 from rclpy.signals import SignalHandlerOptions
+from std_srvs.srv import Trigger
 
-from ..bag.completeness import bag_custom_data, partial_line
-from ..bag.reader import BagReader
-from ..bag.typestore import BagError
 from ..config_paths import case_file, robot_file
+from ..interface import PART_TOPICS
 from ..model.bang_bang_profile import sample_count
 from ..model.motion import motion_from_parameters, MotionError
 from ..model.paper_cases import PAPER_CASES
 from ..model.robot_params import load_robot_params, RobotParamsError
 from ..model.torque_split import PART_LABELS, PARTS
-from ..model.urdf_model import RobotDescriptionError, UrdfChainModel
-from ..nodes.dynamics_node import PART_TOPICS
-from ..ros.collector import Collector
+from ..nodes.trajectory_node import MOTION_PARAMETERS
 from ..ros.node_main import EXECUTORS
-from ..ros.parameter_sources import ParameterSourceError, read_params_file
+from ..ros.parameter_sources import (
+    ParameterSourceError, read_params_file, requested_parameters)
 from ..ros.processes import (
     holding_signals, Interrupted, isolated_env, ProcessGroup, stop_on_signals, wait_until)
 from ..ros.stamps import stamp_to_ns
+
+# The bag, URDF and collector modules (numba, pinocchio, rosbags) are imported where they
+# are used, after the node processes have been started: they cost seconds.
 
 DYNAMICS = 'twolink_dynamics.nodes.dynamics_node'
 TRAJECTORY = 'twolink_dynamics.nodes.trajectory_node'
 RECORDER = 'twolink_dynamics.nodes.bag_recorder'
 #: Topics of which a run publishes exactly N + 1 samples (besides the feedforward parts).
 SETPOINT_TOPICS = ('joint_setpoints', 'joint_setpoint_trajectory')
+#: The node names of one graph; two of a name on the domain mean a second graph there.
+GRAPH_NODES = ('trajectory_node', 'dynamics_node', 'bag_recorder')
+#: What our node processes log once they are up (their services exist).
+READY_LINES = {'trajectory_node': 'motion service: call', 'bag_recorder': 'recording ['}
+#: A case's messages are taken once every topic has N + 1 and none came for this long [s].
+SETTLE_PERIOD = 0.1
+#: Once every setpoint of a case is in, its feedforward must follow within this [s].
+FEEDFORWARD_LAG = 10.0
+#: How long [s] a service of the graph may take to answer.
+SERVICE_TIMEOUT = 15.0
+#: Values of the motion parameters a params file does not give (an empty array: not given).
+MOTION_DEFAULTS = {'case': '', 'start_positions': [], 'goal_positions': [], 'duration': 0.0,
+                   'average_speed': 0.0, 'peak_speed': 0.0}
 
 
 class RunError(RuntimeError):
@@ -59,6 +81,15 @@ class CaseRun(NamedTuple):
     expected: int
     messages: dict
     parameters: dict
+
+
+class CaseSpec(NamedTuple):
+    """One case of a run: its name, the trajectory_node params file, T [s] and its bag."""
+
+    case: str
+    params_file: str
+    duration: float
+    bag: Optional[str]
 
 
 def default_domain_id():
@@ -87,12 +118,405 @@ def motion_file_duration(path: str) -> float:
         raise RunError(f'motion file {path!r}: {exc}') from None
 
 
+def case_spec(case, bag=None, motion=None):
+    """Return the CaseSpec of a paper case, or of ``motion`` (a params file) named ``case``."""
+    if motion:
+        return CaseSpec(case, motion, motion_file_duration(motion), bag)
+    return CaseSpec(case, case_file(case), PAPER_CASES[case].duration, bag)
+
+
+def _parameter(name, value):
+    """Return an rclpy Parameter for a params-file value (an empty list as an empty array)."""
+    if isinstance(value, list) and not value:
+        return Parameter(name, Parameter.Type.STRING_ARRAY, [])
+    return Parameter(name, value=value)
+
+
+def _dynamics_report(message):
+    """Return (status, values) of dynamics_node's status in a DiagnosticArray, or None."""
+    for status in message.status:
+        if status.hardware_id.rsplit('/', 1)[-1] == 'dynamics_node':
+            return status, {kv.key: kv.value for kv in status.values}
+    return None
+
+
+class CaseGraph:
+    """
+    One graph that runs ``specs`` one after the other; ``with`` ends every process.
+
+    :meth:`run_next` runs the next case and returns its CaseRun, after every check; the
+    processes start on the first call.  With a ``bag`` in the specs, a bag_recorder process
+    records each case to its bag (``~/split_bag`` between cases).  ``executor`` is what the
+    node processes spin with (``single_threaded`` or ``events``).  ``robot_description``: a
+    URDF file the dynamics node computes instead of the paper arm of ``robot_path`` (the
+    first motion file's ``/**`` section, joint_names etc., is the URDF arm's too).
+    """
+
+    def __init__(self, specs, robot_path, rate=100.0, input_topic='joint_states',
+                 domain_id=None, log_dir=None, timeout=60.0, storage='mcap', overwrite=False,
+                 executor='single_threaded', robot_description=None):
+        self.specs = list(specs)
+        self.robot_path = robot_path
+        self.rate = float(rate)
+        self.input_topic = input_topic
+        self.domain_id = default_domain_id() if domain_id is None else domain_id
+        self.log_dir = log_dir
+        self.timeout = timeout
+        self.storage = storage
+        self.overwrite = overwrite
+        self.executor = executor
+        self.robot_description = robot_description
+        self.record = self.specs[0].bag is not None
+        self.index = 0
+        #: The index of the case whose motion has been started last.
+        self.begun = None
+        #: The bag the recorder writes now (None before it starts, or without bags).
+        self.recording = None
+        self.accepted = 0
+        self.context = None
+        self.group = None
+        self.collector = None
+        self.processes = {}
+        self.recorder_parameters = {}
+        self.feedforward_topics = list(PART_TOPICS.values())
+        self.counted_topics = self.feedforward_topics + list(SETPOINT_TOPICS)
+
+    # Start and end ---------------------------------------------------------------------
+    def __enter__(self):
+        return self
+
+    def __exit__(self, *exc):
+        self.close()
+        return False
+
+    def robot_args(self, spec):
+        """Return the robot's command-line arguments (as the nodes of ``spec`` take them)."""
+        if self.robot_description:
+            return ['-p', f'robot_description_file:={self.robot_description}',
+                    '--params-file', spec.params_file]
+        return ['--params-file', self.robot_path]
+
+    def recorder_run_args(self, spec):
+        """Return the arguments whose values the recorder keeps in the bag's metadata."""
+        return [*self.robot_args(spec), '--params-file', spec.params_file,
+                '-p', f'rate:={self.rate}', '-p', f'input:={self.input_topic}']
+
+    def spin_until(self, predicate, seconds):
+        """Spin the collector until ``predicate()`` holds or ``seconds`` pass."""
+        return wait_until(predicate, seconds, self.collector_executor.spin_once)
+
+    def start(self):
+        """Start the node processes and wait until the graph is up and its services answer."""
+        first = self.specs[0]
+        log_dir = self.log_dir or tempfile.mkdtemp(prefix='twolink_run_')
+        self.group = ProcessGroup(isolated_env(self.domain_id), log_dir)
+        spin_with = ['-p', f'executor:={self.executor}']
+        listeners = 1 + self.record  # the collector, the recorder
+        dynamics_args = [*self.robot_args(first), '-p', f'input:={self.input_topic}',
+                         *spin_with]
+        # All three start at once (Python and DDS start-up cost seconds each): nothing is
+        # published before the first ~/start_motion, which comes once all are matched.
+        # dynamics_node opens its input once its writers have matched both listeners:
+        # nothing it computes is then lost to a reader it does not know yet.
+        self.processes['dynamics_node'] = self.group.start(DYNAMICS, [
+            *dynamics_args, '-p', f'wait_for_subscribers:={listeners}',
+            '-p', f'wait_for_part_subscribers:={listeners}'])
+        if self.record:
+            expected = sample_count(first.duration, self.rate) + 1
+            self.recording = first.bag
+            self.processes['bag_recorder'] = self.group.start(RECORDER, [
+                *self.recorder_run_args(first), '-p', f'output:={first.bag}',
+                '-p', f'storage:={self.storage}',
+                '-p', f'overwrite:={str(bool(self.overwrite)).lower()}',
+                '-p', f'expected_samples:={expected}', *spin_with])
+        requested = requested_parameters(['--ros-args', *dynamics_args], 'dynamics_node')
+        max_gap = requested.values['max_gap'].value if 'max_gap' in requested.values else 0.5
+        period = (requested.values['diagnostics_period'].value
+                  if 'diagnostics_period' in requested.values else 1.0)
+        self.diagnostics_timeout = float(period) + 5.0
+        on_states = self.input_topic == 'joint_states'
+        self.processes['trajectory_node'] = self.group.start(TRAJECTORY, [
+            '--params-file', first.params_file, '-p', f'rate:={self.rate}',
+            '-p', f'wait_for_subscribers:={listeners + on_states}',
+            '-p', f'wait_for_trajectory_subscribers:={listeners + (not on_states)}',
+            '-p', 'motion_service:=true',
+            # Each case a stream of its own for dynamics_node (acceleration 0 at k = 0).
+            '-p', f'motion_gap:={float(max_gap) + 0.05!r}', *spin_with])
+
+        from ..nodes.bag_recorder import DEFAULT_TOPICS
+        from ..ros.collector import Collector
+        if self.record:
+            self.recorder_parameters = self.run_parameters(first)
+        self.context = rclpy.Context()
+        # No rclpy signal handlers: SIGINT/SIGTERM must not shut the context down under us,
+        # the tool's own handlers (stop_on_signals) stop the nodes in order.
+        rclpy.init(context=self.context, domain_id=self.domain_id,
+                   signal_handler_options=SignalHandlerOptions.NO)
+        self.collector_executor = SingleThreadedExecutor(context=self.context)
+        self.collector = node = Collector(name=f'twolink_run_collector_{os.getpid()}',
+                                          context=self.context)
+        self.collector_executor.add_node(node)
+        self.clients = {
+            'start_motion': node.create_client(Trigger, '/trajectory_node/start_motion'),
+            'trajectory_node': node.create_client(
+                SetParametersAtomically, '/trajectory_node/set_parameters_atomically')}
+        if self.record:
+            self.clients['split_bag'] = node.create_client(Trigger, '/bag_recorder/split_bag')
+            self.clients['bag_recorder'] = node.create_client(
+                SetParametersAtomically, '/bag_recorder/set_parameters_atomically')
+        # Our own processes say they are up (a second graph's nodes on the domain could
+        # answer the services and match the topics before ours exist).
+        ready = {'trajectory_node': READY_LINES['trajectory_node']}
+        if self.record:
+            ready['bag_recorder'] = READY_LINES['bag_recorder']
+
+        def up():
+            self.check_processes(first.case)
+            return (all(line in self.processes[name].output() for name, line in ready.items())
+                    and node.publishers_matched(self.feedforward_topics + list(SETPOINT_TOPICS))
+                    and (not self.record or _recorder_subscribed(node, DEFAULT_TOPICS))
+                    and all(c.service_is_ready() for c in self.clients.values()))
+        if not self.spin_until(up, self.timeout):
+            raise RunError(f'{first.case}: the nodes did not come up in {self.timeout} s '
+                           f'(see the logs in {log_dir}).{self.rivals()}')
+
+    def close(self):
+        """End every process and the collector (also on errors and signals)."""
+        with holding_signals():
+            try:
+                if self.group is not None:
+                    self.group.stop_all()
+            finally:
+                if self.collector is not None:
+                    self.collector.destroy_node()
+                if self.context is not None:
+                    self.collector_executor.shutdown()
+                    rclpy.shutdown(context=self.context)
+                self.group = self.collector = self.context = None
+
+    # Checks ------------------------------------------------------------------------------
+    def check_processes(self, case):
+        """Fail with a node's output if one of them has ended."""
+        for name, process in self.processes.items():
+            code = process.poll()
+            if code is not None:
+                raise RunError(f'{case}: {name} failed (exit {code}):\n{process.output()}')
+
+    def rivals(self):
+        """Return a sentence naming nodes of another graph on the domain, or ''."""
+        names = [name for name, _ns in self.collector.get_node_names_and_namespaces()]
+        doubled = {n: names.count(n) for n in GRAPH_NODES if names.count(n) > 1}
+        if not doubled:
+            return ''
+        listed = ', '.join(f'{count} nodes named {name}' for name, count in doubled.items())
+        return (f' ROS domain {self.domain_id} has {listed} (a second run_case or node '
+                'graph there?): give each run a domain of its own (--domain-id).')
+
+    def check_rivals(self, case):
+        rivals = self.rivals()
+        if rivals:
+            raise RunError(f'{case}: another graph is on the domain.{rivals}')
+
+    # Services ----------------------------------------------------------------------------
+    def call(self, client, request, what):
+        """Call a service of the graph; return its response (a node that dies fails it)."""
+        future = client.call_async(request)
+        if not self.spin_until(lambda: future.done() or self.poll_dead(), SERVICE_TIMEOUT):
+            raise RunError(f'{what}: no answer from {client.srv_name} in {SERVICE_TIMEOUT} s')
+        if not future.done():
+            self.check_processes(what)
+        return future.result()
+
+    def poll_dead(self):
+        return any(p.poll() is not None for p in self.processes.values())
+
+    def set_parameters(self, node_name, parameters, what):
+        """Set ``parameters`` (rclpy Parameters) on ``node_name`` at once, or fail saying why."""
+        request = SetParametersAtomically.Request(
+            parameters=[p.to_parameter_msg() for p in parameters])
+        result = self.call(self.clients[node_name], request, what).result
+        if not result.successful:
+            raise RunError(f'{what}: {node_name} refused the parameters: {result.reason}')
+
+    def run_parameters(self, spec):
+        """Return the run parameters the recorder keeps for ``spec``'s bag (name -> value)."""
+        from ..nodes.bag_recorder import OWN_PARAMETERS
+        requested = requested_parameters(['--ros-args', *self.recorder_run_args(spec)],
+                                         'bag_recorder')
+        return {name: r.value for name, r in requested.values.items()
+                if name not in OWN_PARAMETERS and not name.startswith('qos_overrides')}
+
+    def motion_parameters(self, spec):
+        """Return the trajectory_node motion parameters of ``spec``'s params file."""
+        requested = requested_parameters(['--ros-args', '--params-file', spec.params_file],
+                                         'trajectory_node')
+        values = dict(MOTION_DEFAULTS)
+        values.update({n: r.value for n, r in requested.values.items()
+                       if n in MOTION_PARAMETERS})
+        return [Parameter(n, Parameter.Type.DOUBLE_ARRAY, [])
+                if isinstance(v, list) and not v else Parameter(n, value=v)
+                for n, v in values.items()]
+
+    def prepare_next_bag(self, spec):
+        """Give the recorder ``spec``'s bag, sample count and run parameters, for a split."""
+        values = self.run_parameters(spec)
+        parameters = [_parameter(n, v) for n, v in values.items()]
+        parameters += [Parameter(n, Parameter.Type.NOT_SET)
+                       for n in self.recorder_parameters if n not in values]
+        expected = sample_count(spec.duration, self.rate) + 1
+        parameters += [Parameter('output', value=spec.bag),
+                       Parameter('overwrite', value=bool(self.overwrite)),
+                       Parameter('expected_samples', value=expected)]
+        self.set_parameters('bag_recorder', parameters, spec.case)
+        self.recorder_parameters = values
+
+    # One case ----------------------------------------------------------------------------
+    def begin(self, index):
+        """Start the motion of case ``index`` (set first; trajectory_node starts with case 0)."""
+        spec = self.specs[index]
+        if index > 0:
+            self.set_parameters('trajectory_node', self.motion_parameters(spec), spec.case)
+        self.check_rivals(spec.case)
+        self.collector.clear()
+        answer = self.call(self.clients['start_motion'], Trigger.Request(), spec.case)
+        if not answer.success:
+            raise RunError(f'{spec.case}: trajectory_node did not start the motion: '
+                           f'{answer.message}')
+        self.begun = index
+
+    def run_next(self, progress=None):
+        """Run the next case; return its CaseRun once every check has passed."""
+        spec = self.specs[self.index]
+        following = self.specs[self.index + 1] if self.index + 1 < len(self.specs) else None
+        case = spec.case
+        expected = sample_count(spec.duration, self.rate) + 1
+        if self.collector is None:
+            self.start()
+        collector = self.collector
+        if self.begun != self.index:
+            self.begin(self.index)
+
+        setpoints_done = []
+
+        def received():
+            self.check_processes(case)
+            if progress is not None:
+                progress(collector.count('feedforward_effort'), expected)
+            if not setpoints_done and all(collector.count(t) >= expected
+                                          for t in SETPOINT_TOPICS):
+                setpoints_done.append(time.monotonic())
+            return all(collector.count(t) >= expected for t in self.counted_topics) or (
+                # every setpoint is in, but feedforward is missing (dynamics_node rejected it)
+                setpoints_done and time.monotonic() - setpoints_done[0] > FEEDFORWARD_LAG)
+        arrived = self.spin_until(received, self.timeout + spec.duration)
+        if not arrived or not all(collector.count(t) >= expected for t in self.counted_topics):
+            counts = {t: collector.count(t) for t in self.counted_topics}
+            what = ('the motion did not arrive in time' if not setpoints_done else
+                    'not every setpoint gave a feedforward')
+            raise RunError(f'{case}: {what}: received {counts} of {expected} samples per '
+                           f'topic.{self.diagnostics_summary()}{self.rivals()}\n'
+                           f'trajectory_node:\n{self.processes["trajectory_node"].output()}')
+        self.settle()
+        messages = {t: list(m) for t, m in collector.messages.items()}
+        collector.clear()
+        self.accepted += expected
+        _check_samples(case, messages, self.counted_topics, expected, self.domain_id,
+                       self.rivals())
+        if following is None:
+            self.check_diagnostics(case)
+            if self.record:
+                codes = self.group.stop_all()
+                if codes.get('bag_recorder') != 0:
+                    raise RunError(f'{case}: bag_recorder failed (exit '
+                                   f'{codes.get("bag_recorder")}):\n'
+                                   f'{self.processes["bag_recorder"].output()}')
+        else:
+            if self.record:
+                self.prepare_next_bag(following)
+                answer = self.call(self.clients['split_bag'], Trigger.Request(), case)
+                if not answer.success:
+                    raise RunError(f'{case}: bag_recorder did not split the bag: '
+                                   f'{answer.message}')
+                self.recording = following.bag
+            # The next motion plays (after motion_gap) while this case's bag is checked.
+            self.begin(self.index + 1)
+        if self.record:
+            _check_bag(case, spec.bag, messages)
+        self.index += 1
+        return CaseRun(case, expected, messages,
+                       {'case': case, 'rate': self.rate, 'input': self.input_topic,
+                        'bag': spec.bag})
+
+    def settle(self):
+        """Spin until no message has come for SETTLE_PERIOD (stragglers, duplicates)."""
+        counts = [None]
+        quiet_since = [time.monotonic()]
+
+        def quiet():
+            now = [self.collector.count(t) for t in self.collector.messages]
+            if now != counts[0]:
+                counts[0], quiet_since[0] = now, time.monotonic()
+            return time.monotonic() - quiet_since[0] >= SETTLE_PERIOD
+        self.spin_until(quiet, 2.0)
+
+    def diagnostics_summary(self):
+        """Return what dynamics_node last said on /diagnostics (and what it suggests), or ''."""
+        reports = [r for r in map(_dynamics_report, self.collector.messages['/diagnostics'])
+                   if r is not None]
+        if not reports:
+            return ''
+        status, values = reports[-1]
+        rejected = {k: v for k, v in values.items() if k.startswith('rejected.') and v != '0'}
+        text = f' dynamics_node on /diagnostics: {status.message}'
+        if rejected:
+            text += f' ({", ".join(f"{k} {v}" for k, v in rejected.items())})'
+        if 'rejected.multiple_publishers' in rejected:
+            text += (f'. A second publisher of its input was on ROS domain {self.domain_id} '
+                     '(a second run_case?): give each run a domain of its own (--domain-id).')
+        return text
+
+    def check_diagnostics(self, case):
+        """
+        Wait for dynamics_node's report of the whole run; fail unless it is clean.
+
+        Every sample of every case accepted, none rejected or missed, one stream per case.
+        """
+        collector = self.collector
+        reports = []
+
+        def reported():
+            self.check_processes(case)
+            reports.extend(r for r in map(_dynamics_report, collector.messages['/diagnostics'])
+                           if r is not None)
+            collector.messages['/diagnostics'].clear()
+            return any(int(values.get('accepted', 0)) >= self.accepted
+                       for _status, values in reports)
+        if not self.spin_until(reported, self.diagnostics_timeout):
+            last = reports[-1][0].message if reports else 'nothing'
+            raise RunError(f'{case}: dynamics_node did not report all {self.accepted} samples '
+                           f'on /diagnostics in {self.diagnostics_timeout} s (last: {last})')
+        status, values = next((s, v) for s, v in reports
+                              if int(v.get('accepted', 0)) >= self.accepted)
+        wanted = {'accepted': str(self.accepted), 'rejected': '0', 'missed': '0',
+                  'streams_started': str(len(self.specs))}
+        wrong = {k: values.get(k) for k, v in wanted.items() if values.get(k) != v}
+        if wrong:
+            rejected = {k: v for k, v in values.items() if k.startswith('rejected.') and v != '0'}
+            hint = self.rivals() or (
+                f' A second publisher of its input was on ROS domain {self.domain_id} (a second '
+                'run_case?): give each run a domain of its own (--domain-id).'
+                if 'rejected.multiple_publishers' in rejected else '')
+            raise RunError(f'{case}: dynamics_node reports {wrong} where the run expects '
+                           f'{ {k: wanted[k] for k in wrong} }: {status.message} '
+                           f'{rejected or ""}{hint}')
+
+
 def run_case(case, robot_path, rate=100.0, input_topic='joint_states', domain_id=None,
              log_dir=None, timeout=60.0, bag=None, storage='mcap', overwrite=False,
              progress=None, executor='single_threaded', robot_description=None,
              motion=None):
     """
-    Run one case end to end; return a CaseRun with every message received.
+    Run one case end to end on a graph of its own; return a CaseRun with every message.
 
     With ``bag`` (a directory), a bag_recorder process records the run there, and the run
     fails unless the bag holds every message the in-process collector received.
@@ -100,101 +524,15 @@ def run_case(case, robot_path, rate=100.0, input_topic='joint_states', domain_id
     ``robot_description``: a URDF file the dynamics node computes instead of the paper arm
     of ``robot_path``. ``motion``: a trajectory_node params file (joint_names,
     start_positions, goal_positions, duration) run instead of the paper case ``case``,
-    which then only names the run.
+    which then only names the run.  Many cases on one graph: :class:`CaseGraph`.
     """
-    domain_id = default_domain_id() if domain_id is None else domain_id
-    env = isolated_env(domain_id)
-    log_dir = log_dir or tempfile.mkdtemp(prefix=f'twolink_{case}_')
-    case_params = motion or case_file(case)
-    duration = motion_file_duration(motion) if motion else PAPER_CASES[case].duration
-    if robot_description:
-        # The motion file's /** section (joint_names, gravity, ...) is the URDF arm's too.
-        robot_args = ['-p', f'robot_description_file:={robot_description}',
-                      '--params-file', case_params]
-    else:
-        robot_args = ['--params-file', robot_path]
-    expected = sample_count(duration, rate) + 1
-    feedforward_topics = list(PART_TOPICS.values())
-    counted_topics = feedforward_topics + list(SETPOINT_TOPICS)
-    spin_with = ['-p', f'executor:={executor}']
-    context = rclpy.Context()
-    # No rclpy signal handlers: SIGINT/SIGTERM must not shut the context down under us, the
-    # tool's own handlers (stop_on_signals) stop the nodes in order.
-    rclpy.init(context=context, domain_id=domain_id,
-               signal_handler_options=SignalHandlerOptions.NO)
-    collector_executor = SingleThreadedExecutor(context=context)
-    collector = None
-
-    def spin_until(predicate, seconds):
-        return wait_until(predicate, seconds, collector_executor.spin_once)
-
-    try:
-        collector = Collector(name=f'twolink_run_collector_{os.getpid()}', context=context)
-        collector_executor.add_node(collector)
-        with ProcessGroup(env, log_dir) as group:
-            recorder = None
-            if bag is not None:
-                recorder = group.start(RECORDER, [
-                    *robot_args, '--params-file', case_params,
-                    '-p', f'rate:={float(rate)}', '-p', f'input:={input_topic}',
-                    '-p', f'output:={bag}', '-p', f'storage:={storage}',
-                    '-p', f'overwrite:={str(bool(overwrite)).lower()}',
-                    '-p', f'expected_samples:={expected}', *spin_with])
-            listeners = 1 + (recorder is not None)  # the collector, the recorder
-            # dynamics_node opens its input once its writers have matched both listeners:
-            # nothing it computes is then lost to a reader it does not know yet.
-            dynamics = group.start(DYNAMICS, [
-                *robot_args, '-p', f'input:={input_topic}', *spin_with,
-                '-p', f'wait_for_subscribers:={listeners}',
-                '-p', f'wait_for_part_subscribers:={listeners}'])
-            recorder_ready = (lambda: True) if recorder is None else (
-                lambda: _recorder_subscribed(collector, feedforward_topics + ['/diagnostics']))
-            if not spin_until(lambda: collector.publishers_matched(feedforward_topics)
-                              and recorder_ready(), timeout):
-                for process in (dynamics, recorder):
-                    if process is not None and process.poll() is not None:
-                        raise RunError(f'{case}: {process.name} failed:\n{process.output()}')
-                raise RunError(f'{case}: dynamics_node/bag_recorder did not come up')
-            dynamics_on_states = input_topic == 'joint_states'
-            trajectory = group.start(TRAJECTORY, [
-                '--params-file', case_params, '-p', f'rate:={float(rate)}',
-                '-p', f'wait_for_subscribers:={listeners + dynamics_on_states}',
-                '-p', f'wait_for_trajectory_subscribers:={listeners + (not dynamics_on_states)}',
-                *spin_with])
-
-            def finished():
-                if progress is not None:
-                    progress(collector.count('feedforward_effort'), expected)
-                return trajectory.poll() is not None
-            if not spin_until(finished, timeout + duration):
-                raise RunError(f'{case}: trajectory_node did not finish in time')
-            if trajectory.poll() != 0:
-                raise RunError(f'{case}: trajectory_node failed (exit {trajectory.poll()}):\n'
-                               f'{trajectory.output()}')
-            # The exact check (_check_samples) comes after the nodes have ended.
-            spin_until(lambda: all(collector.count(t) >= expected for t in counted_topics),
-                       10.0)
-            # Let a final diagnostics report arrive, then end the nodes.
-            spin_until(lambda: False, 1.2)
-            for process in (dynamics, recorder):
-                if process is not None and process.poll() is not None:
-                    raise RunError(f'{case}: {process.name} died:\n{process.output()}')
-            if recorder is not None and recorder.stop() != 0:
-                raise RunError(f'{case}: bag_recorder failed:\n{recorder.output()}')
-        _check_samples(case, collector.messages, counted_topics, expected, domain_id)
-        if bag is not None:
-            _check_bag(case, bag, collector.messages)
-        return CaseRun(case, expected, {t: list(m) for t, m in collector.messages.items()},
-                       {'case': case, 'rate': rate, 'input': input_topic, 'bag': bag})
-    finally:
-        with holding_signals():
-            if collector is not None:
-                collector.destroy_node()
-            collector_executor.shutdown()
-            rclpy.shutdown(context=context)
+    spec = case_spec(case, bag, motion)
+    with CaseGraph([spec], robot_path, rate, input_topic, domain_id, log_dir, timeout,
+                   storage, overwrite, executor, robot_description) as graph:
+        return graph.run_next(progress)
 
 
-def _check_samples(case, messages, topics, expected, domain_id):
+def _check_samples(case, messages, topics, expected, domain_id, rivals=''):
     """Fail unless every topic of ``topics`` received exactly ``expected`` stamps, each once."""
     problems, duplicated = [], False
     for topic in topics:
@@ -208,9 +546,9 @@ def _check_samples(case, messages, topics, expected, domain_id):
             problems.append(f'{topic}: {len(stamps)} samples')
     if not problems:
         return
-    hint = (f' Another publisher is on ROS domain {domain_id} (a second run_case, node or '
-            'bag replay?): give each run a domain of its own (--domain-id).' if duplicated
-            else '')
+    hint = rivals or (f' Another publisher is on ROS domain {domain_id} (a second run_case, '
+                      'node or bag replay?): give each run a domain of its own (--domain-id).'
+                      if duplicated else '')
     raise RunError(f'{case}: expected exactly {expected} samples per topic, each stamp once; '
                    f'{"; ".join(problems)}.{hint}')
 
@@ -226,10 +564,19 @@ def _fingerprint(msg):
 
 def _check_bag(case, bag, messages):
     """Fail unless the bag holds exactly the samples the collector got on every data topic."""
+    from ..bag.reader import BagReader
+    from ..bag.typestore import BagError
+    try:
+        _compare_bag(case, bag, messages, BagReader)
+    except BagError as exc:
+        raise RunError(f'{case}: bag {bag} cannot be read: {exc}') from None
+
+
+def _compare_bag(case, bag, messages, reader_class):
     received = {t: sorted(_fingerprint(m) for m in msgs) for t, msgs in messages.items()
                 if t != '/diagnostics'}
     recorded = {t: [] for t in received}
-    with BagReader(bag) as reader:
+    with reader_class(bag) as reader:
         wanted = [name for name in reader.topics if name.lstrip('/') in received]
         for message in reader.messages(wanted):
             recorded[message.topic.lstrip('/')].append(_fingerprint(message.msg))
@@ -273,8 +620,8 @@ def format_peak_table(run: CaseRun, joint_names=None):
 def parse_args(argv):
     parser = argparse.ArgumentParser(
         prog='run_case', description='Run paper cases through trajectory_node, dynamics_node '
-        'and bag_recorder (separate processes, isolated graph), record each to a bag and '
-        'print peak torques.')
+        'and bag_recorder (separate processes, one isolated graph for all cases), record each '
+        'case to a bag of its own and print peak torques.')
     parser.add_argument('cases', nargs='*', metavar='CASE',
                         help=f'paper cases to run (default: all of {", ".join(PAPER_CASES)})')
     parser.add_argument('--robot-description', default=None, metavar='URDF',
@@ -343,6 +690,7 @@ def _output_folder(path):
 
 def _interrupted_line(exc, bag):
     """Return the one line printed when a signal stopped the run."""
+    from ..bag.completeness import bag_custom_data, partial_line
     line = f'run_case: interrupted by {exc.name}; every node was stopped'
     if bag is not None and os.path.isdir(bag):
         partial = partial_line(bag_custom_data(bag))
@@ -352,14 +700,16 @@ def _interrupted_line(exc, bag):
 
 def main(argv=None):
     """Run the command line; return the exit status (128 + signal when interrupted)."""
-    current = {'bag': None}
+    current = {'graph': None}
     with stop_on_signals():
         try:
             return _main(argv, current)
         except Interrupted as exc:
             if sys.stdout.isatty():
                 print()
-            print(_interrupted_line(exc, current['bag']), file=sys.stderr, flush=True)
+            graph = current['graph']
+            bag = graph.recording if graph is not None else None
+            print(_interrupted_line(exc, bag), file=sys.stderr, flush=True)
             return exc.exit_code
 
 
@@ -375,8 +725,12 @@ def _main(argv, current):
         if args.motion:
             motion_file_duration(args.motion)
         if args.robot_description:
-            UrdfChainModel.from_urdf_file(args.robot_description)
-    except (RunError, RobotDescriptionError) as exc:
+            from ..model.urdf_model import RobotDescriptionError, UrdfChainModel
+            try:
+                UrdfChainModel.from_urdf_file(args.robot_description)
+            except RobotDescriptionError as exc:
+                raise RunError(str(exc)) from None
+    except RunError as exc:
         print(f'run_case: {exc}', file=sys.stderr)
         return 2
     if args.motion:
@@ -394,26 +748,28 @@ def _main(argv, current):
         print(f'robot {args.robot_description} (URDF)')
     else:
         print(f'robot {robot_path}: {robot} (the paper gives no numbers: assumed values)')
-    for i, case in enumerate(cases, 1):
-        started = time.monotonic()
-        label = f'[{i}/{len(cases)}] {case}'
-        print(f'{label} ...', flush=True)
+    specs = []
+    for case in cases:
         bag = None if output is None else os.path.join(output, case)
-        current['bag'] = bag
-        try:
-            run = run_case(case, robot_path, args.rate, args.input, args.domain_id,
-                           args.log_dir, bag=bag, storage=args.storage,
-                           overwrite=args.overwrite, progress=progress_bar(label),
-                           executor=args.executor, robot_description=args.robot_description,
-                           motion=args.motion)
-        except (RunError, BagError) as exc:
-            print(f'\nrun_case: {exc}', file=sys.stderr)
-            return 1
-        if sys.stdout.isatty():
-            print()
-        recorded = f', recorded to {bag}' if bag else ''
-        print(format_peak_table(run), f'\n  ({time.monotonic() - started:.1f} s{recorded})',
-              flush=True)
+        specs.append(case_spec(case, bag, args.motion))
+    with CaseGraph(specs, robot_path, args.rate, args.input, args.domain_id, args.log_dir,
+                   storage=args.storage, overwrite=args.overwrite, executor=args.executor,
+                   robot_description=args.robot_description) as graph:
+        current['graph'] = graph
+        for i, spec in enumerate(specs, 1):
+            started = time.monotonic()
+            label = f'[{i}/{len(specs)}] {spec.case}'
+            print(f'{label} ...', flush=True)
+            try:
+                run = graph.run_next(progress_bar(label))
+            except RunError as exc:
+                print(f'\nrun_case: {exc}', file=sys.stderr)
+                return 1
+            if sys.stdout.isatty():
+                print()
+            recorded = f', recorded to {spec.bag}' if spec.bag else ''
+            print(format_peak_table(run), f'\n  ({time.monotonic() - started:.1f} s{recorded})',
+                  flush=True)
     return 0
 
 
