@@ -7,15 +7,16 @@ transient local, as robot_state_publisher publishes it): at most one of them. No
 the paper's closed form from the robot parameters m1, m2, d1, a2, g, ...
 """
 
-from typing import Callable, NamedTuple, Optional
+from typing import Callable, NamedTuple, Optional, TYPE_CHECKING
 
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from std_msgs.msg import String
 
 from .params import declare_group, ParameterError, robot_params
 from ..model.dynamics_model import DynamicsModel, PaperArmModel
-from ..model.urdf_audit import audit_urdf
-from ..model.urdf_model import RobotDescriptionError, UrdfChainModel
+
+if TYPE_CHECKING:
+    from ..model.urdf_model import UrdfChainModel
 
 #: robot_state_publisher's robot_description: reliable, transient local, depth 1.
 ROBOT_DESCRIPTION_QOS = QoSProfile(
@@ -72,8 +73,11 @@ def declare_robot_choice(node) -> RobotChoice:
 
 
 def urdf_model(node, choice: RobotChoice, text: Optional[str] = None,
-               path: Optional[str] = None) -> UrdfChainModel:
+               path: Optional[str] = None) -> 'UrdfChainModel':
     """Build and audit the URDF model; ParameterError (one line) when it cannot be used."""
+    # Pinocchio and the numba-compiled split load only for a URDF arm (about 1 s).
+    from ..model.urdf_audit import audit_urdf
+    from ..model.urdf_model import RobotDescriptionError, UrdfChainModel
     try:
         if path is not None:
             model = UrdfChainModel.from_urdf_file(path, choice.joint_names,
