@@ -2,7 +2,6 @@
 
 import pytest
 
-from twolink_dynamics.node_parameters import PACKAGE_PARAMETERS
 from twolink_dynamics.parameter_schema import (
     _spec, described_nodes, node_schema, ParameterSpec, SchemaError)
 from twolink_dynamics.tools import parameter_docs
@@ -46,10 +45,12 @@ def test_a_malformed_description_is_refused(entry):
 
 
 @pytest.mark.parametrize('node_name', described_nodes())
-def test_every_description_loads_and_lists_what_the_node_declares(node_name):
-    """Each file loads, and names what the node declares."""
-    # test_parameter_sources checks PACKAGE_PARAMETERS against the running nodes.
-    assert set(node_schema(node_name)) == set(PACKAGE_PARAMETERS[node_name])
+def test_every_description_loads_with_valid_defaults(node_name):
+    """Each file loads, and every default passes its own rules."""
+    # test_parameter_sources checks the names against the running nodes.
+    specs = node_schema(node_name)
+    assert specs and all(s.description for s in specs.values())
+    assert all(s.problem(s.default) is None for s in specs.values() if s.default not in ('', ['']))
 
 
 def test_the_parameter_docs_are_written_from_the_descriptions():

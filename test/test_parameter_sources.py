@@ -124,6 +124,7 @@ NODE_CLASSES = {
     'trajectory_node': 'TrajectoryNode', 'dynamics_node': 'DynamicsNode',
     'effort_controller': 'EffortControllerNode', 'sim_arm': 'SimArmNode',
     'bag_player': 'BagPlayer', 'bag_recorder': 'BagRecorder',
+    'trajectory_annotator': 'TrajectoryAnnotator',
 }
 DECLARED_BY_EACH_NODE = """
 import json, sys

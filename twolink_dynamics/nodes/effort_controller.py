@@ -21,14 +21,13 @@ import math
 
 from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
-from rclpy.parameter import Parameter
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray
 
-from ..control.pd_feedforward import EffortController, joint_vector
+from ..control.pd_feedforward import EffortController
 from ..model.setpoint_stream import joint_indices, pick, Rejected
-from ..ros.node_main import EXECUTORS, run_node
-from ..ros.params import declare, declare_joint_names, ParameterError
+from ..ros.node_main import run_node
+from ..ros.params import declare_parameters, per_joint
 from ..ros.qos import STREAM_QOS
 from ..ros.stamps import stamp_to_ns
 from ..ros.throttled_log import ThrottledLog
@@ -38,16 +37,6 @@ FEEDFORWARD_USED_TOPIC = 'effort_controller/feedforward_used'
 DEFAULT_KP, DEFAULT_KD = 100.0, 10.0
 
 
-def declare_joint_vector(node, name, description, n, default=0.0, low=-math.inf):
-    """Declare a per-joint double array: n values >= ``low``; not given: ``default`` each."""
-    values = declare(node, name, Parameter.Type.DOUBLE_ARRAY,
-                     f'{description}, one per joint (default {default:g} each)')
-    try:
-        return joint_vector(repr(name), values, n, low, default)
-    except ValueError as exc:
-        raise ParameterError(f'parameter {exc}') from None
-
-
 class EffortControllerNode(Node):
     """Tracks joint_setpoints with PD + feedforward_effort, publishes the effort command."""
 
@@ -55,38 +44,20 @@ class EffortControllerNode(Node):
 
     def __init__(self):
         super().__init__(self.NODE_NAME)
-        self.joint_names = declare_joint_names(self, count=None)
+        parameters = declare_parameters(self)
+        self.joint_names = list(parameters['joint_names'])
         n = len(self.joint_names)
-        kp = declare_joint_vector(self, 'kp', 'proportional gains [N m/rad]', n, DEFAULT_KP,
-                                  0.0)
-        kd = declare_joint_vector(self, 'kd', 'derivative gains [N m s/rad]', n, DEFAULT_KD,
-                                  0.0)
-        use_feedforward = declare(self, 'use_feedforward', True,
-                                  'add feedforward_effort to the PD effort')
-        max_age = declare(self, 'max_age', 0.05, 'a setpoint older than this [s] than the '
-                          'joint state, or a feedforward older than this than the setpoint, '
-                          'is stale: the arm is held', 1e-6, 3600.0)
-        self.feedback_timeout = declare(
-            self, 'feedback_timeout', 0.5, 'no /joint_states for this long [s, wall clock]: '
-            'report it and send one zero command', 0.0, 3600.0)
-        command_topic = declare(self, 'command_topic', 'effort_command',
-                                'topic of the effort command (sensor_msgs/JointState)')
-        array_topic = declare(self, 'command_array_topic', '',
-                              'if set, also publish the command as std_msgs/Float64MultiArray '
-                              'in joint order here')
-        self.wait_for_inputs = declare(
-            self, 'wait_for_inputs', False, 'simulated arm in lockstep only: answer a joint '
-            'state once its setpoint and feedforward are fresh (waiting at most '
-            'input_wait_timeout)')
-        self.input_wait_timeout = declare(
-            self, 'input_wait_timeout', 0.25, 'longest wait for fresh inputs [s, wall clock] '
-            'before holding the arm; keep it below sim_arm lockstep_timeout', 1e-3, 3600.0)
-        log_period = declare(self, 'error_log_period', 1.0,
-                             'at most one error line per reason and period [s]', 0.0, 3600.0)
-        self.executor_kind = declare(self, 'executor', 'single_threaded',
-                                     f'executor to spin with: one of {EXECUTORS}')
-        if not command_topic:
-            raise ParameterError("parameter 'command_topic' must not be empty")
+        kp = per_joint(parameters, 'kp', n, DEFAULT_KP)
+        kd = per_joint(parameters, 'kd', n, DEFAULT_KD)
+        use_feedforward = parameters['use_feedforward']
+        max_age = parameters['max_age']
+        self.feedback_timeout = parameters['feedback_timeout']
+        command_topic = parameters['command_topic']
+        array_topic = parameters['command_array_topic']
+        self.wait_for_inputs = parameters['wait_for_inputs']
+        self.input_wait_timeout = parameters['input_wait_timeout']
+        log_period = parameters['error_log_period']
+        self.executor_kind = parameters['executor']
         self.errors = ThrottledLog(self.get_logger(), log_period)
         self.controller = EffortController(kp, kd, use_feedforward, max_age,
                                            on_event=self.on_event, n=n)

@@ -22,22 +22,19 @@ import math
 import mujoco
 from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
-from rclpy.parameter import Parameter
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from rosgraph_msgs.msg import Clock as ClockMsg
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray
 
-from .effort_controller import declare_joint_vector
 from ..model.urdf_model import RobotDescriptionError
-from ..ros.node_main import EXECUTORS, run_node
-from ..ros.params import declare, ParameterError
+from ..ros.node_main import run_node
+from ..ros.params import declare_parameters, ParameterError, per_joint
 from ..ros.qos import STREAM_QOS
 from ..ros.robot_model import declare_robot_choice
 from ..ros.throttled_log import ThrottledLog
-from ..sim.mujoco_model import INTEGRATORS, SimArm, SimOptions
+from ..sim.mujoco_model import SimArm, SimOptions
 
-COMMAND_TYPES = ('joint_state', 'float64_multi_array')
 CLOCK_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=10,
                        reliability=ReliabilityPolicy.RELIABLE,
                        durability=DurabilityPolicy.VOLATILE)
@@ -57,6 +54,7 @@ class SimArmNode(Node):
         if self.get_parameter('use_sim_time').value:
             raise ParameterError("parameter 'use_sim_time' must be false: sim_arm publishes "
                                  '/clock itself')
+        parameters = declare_parameters(self)
         choice = declare_robot_choice(self)
         if choice.model is None:
             raise ParameterError('sim_arm builds its MuJoCo model at start: give '
@@ -65,65 +63,26 @@ class SimArmNode(Node):
         model = choice.model
         self.joint_names = list(model.joint_names)
         n = len(self.joint_names)
-        self.rate = declare(self, 'rate', 1000.0, 'simulation steps per simulated second [Hz]',
-                            1.0, 100000.0)
-        self.real_time_factor = declare(
-            self, 'real_time_factor', 1.0, 'simulated seconds per wall second; 0: as fast as '
-            'possible', 0.0, 1000.0)
-        per_joint = declare_joint_vector
-        q0 = per_joint(self, 'initial_positions', 'initial joint positions [rad or m]', n)
-        qd0 = per_joint(self, 'initial_velocities', 'initial joint velocities [rad/s or m/s]',
-                        n)
-        viscous = per_joint(self, 'viscous_friction', 'viscous friction [N m s/rad]', n,
-                            low=0.0)
-        coulomb = per_joint(self, 'coulomb_friction', 'Coulomb friction [N m]', n, low=0.0)
-        armature = per_joint(self, 'armature', 'rotor inertia the model does not know '
-                             '[kg m^2]', n, low=0.0)
-        extra_mass = declare(self, 'extra_payload_mass', 0.0, 'point mass on payload_link '
-                             'that the model does not know [kg]', 0.0, 1e6)
-        payload_link = declare(self, 'payload_link', '', 'link carrying the extra payload; '
-                               'empty: the child link of the last joint (paper arm: link 2, '
-                               'at its tip)')
-        extra_offset = declare(self, 'extra_payload_offset', Parameter.Type.DOUBLE_ARRAY,
-                               "the payload's offset in payload_link's frame, 2 or 3 values "
-                               '[m] (paper arm: from the tip along x2, y2); default 0')
-        mass_scale = declare(self, 'mass_scale', 1.0, 'scale of the masses and inertias of the '
-                             'links that the model does not know', 1e-6, 1e6)
-        noise = [declare(self, 'position_noise', 0.0, 'std. dev. of the measured position '
-                         '[rad]', 0.0, 10.0),
-                 declare(self, 'velocity_noise', 0.0, 'std. dev. of the measured velocity '
-                         '[rad/s]', 0.0, 100.0)]
-        seed = declare(self, 'noise_seed', 0, 'seed of the measurement noise', 0, 2 ** 31 - 1)
-        integrator = declare(self, 'integrator', 'RK4',
-                             f'MuJoCo integrator: one of {INTEGRATORS}')
-        if integrator not in INTEGRATORS:
-            raise ParameterError(f"parameter 'integrator' must be one of {INTEGRATORS}, got "
-                                 f'{integrator!r}')
-        self.command_type = declare(self, 'command_type', 'joint_state',
-                                    f'effort command message: one of {COMMAND_TYPES}')
-        if self.command_type not in COMMAND_TYPES:
-            raise ParameterError(f"parameter 'command_type' must be one of {COMMAND_TYPES}, "
-                                 f'got {self.command_type!r}')
-        command_topic = declare(self, 'command_topic', 'effort_command',
-                                'topic of the effort command')
-        if not command_topic:
-            raise ParameterError("parameter 'command_topic' must not be empty")
-        self.command_timeout = declare(
-            self, 'command_timeout', 0.5, 'apply zero effort when the newest command is older '
-            'than this [s of simulated time]; 0: never', 0.0, 3600.0)
-        self.wait_for_command = declare(
-            self, 'wait_for_command', True, 'hold simulated time at 0 until the first effort '
-            'command arrives (the state at t = 0 is published meanwhile)')
-        self.lockstep = declare(
-            self, 'lockstep', True, 'step only once a command answers the newest state '
-            '(a JointState command stamped at or after it, or any Float64MultiArray)')
-        self.lockstep_timeout = declare(
-            self, 'lockstep_timeout', 0.5, 'in lockstep, step anyway when no command answered '
-            'for this long [s, wall clock]; 0: wait forever', 0.0, 3600.0)
-        log_period = declare(self, 'error_log_period', 1.0,
-                             'at most one error line per reason and period [s]', 0.0, 3600.0)
-        self.executor_kind = declare(self, 'executor', 'single_threaded',
-                                     f'executor to spin with: one of {EXECUTORS}')
+        self.rate = parameters['rate']
+        self.real_time_factor = parameters['real_time_factor']
+        q0, qd0, viscous, coulomb, armature = (per_joint(parameters, name, n) for name in (
+            'initial_positions', 'initial_velocities', 'viscous_friction', 'coulomb_friction',
+            'armature'))
+        extra_mass = parameters['extra_payload_mass']
+        payload_link = parameters['payload_link']
+        extra_offset = parameters['extra_payload_offset']
+        mass_scale = parameters['mass_scale']
+        noise = [parameters['position_noise'], parameters['velocity_noise']]
+        seed = parameters['noise_seed']
+        integrator = parameters['integrator']
+        self.command_type = parameters['command_type']
+        command_topic = parameters['command_topic']
+        self.command_timeout = parameters['command_timeout']
+        self.wait_for_command = parameters['wait_for_command']
+        self.lockstep = parameters['lockstep']
+        self.lockstep_timeout = parameters['lockstep_timeout']
+        log_period = parameters['error_log_period']
+        self.executor_kind = parameters['executor']
         options = SimOptions(viscous_friction=viscous, coulomb_friction=coulomb,
                              armature=armature, extra_payload_mass=float(extra_mass),
                              extra_payload_offset=tuple(extra_offset or ()),

@@ -15,7 +15,6 @@ from builtin_interfaces.msg import Duration
 from rcl_interfaces.msg import SetParametersResult
 from rclpy.duration import Duration as RclDuration
 from rclpy.node import Node
-from rclpy.parameter import Parameter
 from rclpy.task import Future
 from sensor_msgs.msg import JointState
 from std_srvs.srv import Trigger
@@ -23,8 +22,9 @@ from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
 
 from ..model.bang_bang_profile import bang_bang_profile, sample_count
 from ..model.motion import MotionError, resolve_motion
-from ..ros.node_main import EXECUTORS, run_node
-from ..ros.params import declare, declare_joint_names, ParameterError
+from ..parameter_schema import node_schema
+from ..ros.node_main import run_node
+from ..ros.params import declare_parameters, declare_spec, ParameterError
 from ..ros.qos import STREAM_QOS
 from ..ros.stamps import ns_to_time
 
@@ -40,57 +40,22 @@ class TrajectoryNode(Node):
 
     def __init__(self):
         super().__init__(self.NODE_NAME)
-        self.motion_service = declare(
-            self, 'motion_service', False, 'stay up and play a motion each time '
-            '~/start_motion (std_srvs/srv/Trigger) is called, with the motion parameters as '
-            'they stand then (they can be set between motions); no motion starts by itself')
-        fixed = not self.motion_service
-        self.joint_names = declare_joint_names(self, count=None)
-        case = declare(self, 'case', '', 'paper case to run (fig05 ... fig36); explicit '
-                       'start_positions, goal_positions and duration override its values',
-                       read_only=fixed)
-        start = declare(self, 'start_positions', Parameter.Type.DOUBLE_ARRAY,
-                        'start position of each joint [rad or m]', read_only=fixed)
-        goal = declare(self, 'goal_positions', Parameter.Type.DOUBLE_ARRAY,
-                       'goal position of each joint [rad or m]', read_only=fixed)
-        duration = declare(self, 'duration', 0.0, 'motion duration T [s]; 0: from a speed '
-                           'or the case', 0.0, 1e6, read_only=fixed)
-        average_speed = declare(self, 'average_speed', 0.0, 'average speed of the joint with '
-                                'the largest travel [rad/s]; 0: unused', 0.0, 1e3,
-                                read_only=fixed)
-        peak_speed = declare(self, 'peak_speed', 0.0, 'peak speed of the joint with the '
-                             'largest travel [rad/s]; 0: unused', 0.0, 1e3,
-                             read_only=fixed)
-        self.rate = declare(self, 'rate', 100.0, 'publish rate [Hz]', 0.1, 10000.0)
-        self.wait_for_subscribers = declare(
-            self, 'wait_for_subscribers', 1, 'start once joint_setpoints has this many '
-            'matched subscriptions (default 1: the dynamics node)', 0, 1000)
-        self.wait_for_trajectory_subscribers = declare(
-            self, 'wait_for_trajectory_subscribers', 0, 'start once joint_setpoint_trajectory '
-            'has this many matched subscriptions', 0, 1000)
-        self.subscriber_timeout = declare(
-            self, 'subscriber_timeout', 30.0, 'give up waiting for subscribers after [s]',
-            0.0, 3600.0)
-        self.hold_goal = declare(self, 'hold_goal', False, 'after the motion, keep '
-                                 'publishing the goal at the rate instead of exiting')
-        self.motion_gap = declare(
-            self, 'motion_gap', 0.6, 'with motion_service: the first sample of a motion is '
-            'stamped at least this long [s] after the last sample of the one before (more '
-            "than dynamics_node's max_gap, 0.5 s, so that it starts a new stream)", 0.0,
-            3600.0)
-        self.executor_kind = declare(self, 'executor', 'single_threaded',
-                                     f'executor to spin with: one of {EXECUTORS}')
-        self.whole_trajectory_topic = declare(
-            self, 'whole_trajectory_topic', '', 'if set, also publish the whole motion once '
-            'as one JointTrajectory here (every point with its time_from_start, stamp 0: '
-            'start on receipt), e.g. /joint_trajectory_controller/joint_trajectory; the '
-            'motion starts once it has a subscriber')
+        self.motion_service = declare_spec(self, node_schema(self.NODE_NAME)['motion_service'])
+        parameters = declare_parameters(
+            self, writable=MOTION_PARAMETERS if self.motion_service else ())
+        self.joint_names = list(parameters['joint_names'])
+        self.rate = parameters['rate']
+        self.wait_for_subscribers = parameters['wait_for_subscribers']
+        self.wait_for_trajectory_subscribers = parameters['wait_for_trajectory_subscribers']
+        self.subscriber_timeout = parameters['subscriber_timeout']
+        self.hold_goal = parameters['hold_goal']
+        self.motion_gap = parameters['motion_gap']
+        self.executor_kind = parameters['executor']
+        self.whole_trajectory_topic = parameters['whole_trajectory_topic']
         if self.motion_service and self.hold_goal:
             raise ParameterError("parameters 'motion_service' and 'hold_goal' exclude each "
                                  'other: a held goal never ends, so no next motion could start')
-        self._motion_values = {
-            'case': case, 'start_positions': start, 'goal_positions': goal,
-            'duration': duration, 'average_speed': average_speed, 'peak_speed': peak_speed}
+        self._motion_values = {name: parameters[name] for name in MOTION_PARAMETERS}
         self._rate_fraction = Fraction(self.rate).limit_denominator(1_000_000)
         try:
             self.use_motion(self.resolve(self._motion_values))

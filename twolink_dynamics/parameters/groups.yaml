@@ -103,6 +103,7 @@ diagnostics:
     description: period of the /diagnostics report [s]
     validation:
       bounds<>: [0.01, 3600.0]
+error_log:
   error_log_period:
     type: double
     default_value: 1.0

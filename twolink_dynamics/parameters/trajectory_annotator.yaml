@@ -1,6 +1,6 @@
 # trajectory_annotator's parameters, in generate_parameter_library's layout; `include` names
 # the groups of groups.yaml it also takes. twolink_dynamics/parameter_schema.py reads it.
-include: [robot_model, diagnostics, executor]
+include: [robot_model, diagnostics, error_log, executor]
 trajectory_annotator:
   input_topic:
     type: string

@@ -80,7 +80,7 @@ def declare(node, name, default, description, low=None, high=None, read_only=Tru
     return value
 
 
-def declare_spec(node, spec: ParameterSpec):
+def declare_spec(node, spec: ParameterSpec, read_only: bool = True):
     """Declare one described parameter (or read it, if declared already); validate it."""
     if node.has_parameter(spec.name):
         try:
@@ -90,16 +90,20 @@ def declare_spec(node, spec: ParameterSpec):
     default = (Parameter.Type[spec.kind.upper()] if spec.default is None
                else spec.default)
     bounds = spec.bounds or (None, None)
-    value = declare(node, spec.name, default, spec.description, *bounds)
+    value = declare(node, spec.name, default, spec.description, *bounds, read_only=read_only)
     problem = spec.problem(value)
     if problem:
         raise ParameterError(f'parameter {spec.name!r} {problem}')
     return value
 
 
-def declare_parameters(node) -> dict:
-    """Declare every parameter of ``parameters/<node.NODE_NAME>.yaml``; return name -> value."""
-    return {name: declare_spec(node, spec)
+def declare_parameters(node, writable=()) -> dict:
+    """
+    Declare every parameter of ``parameters/<node.NODE_NAME>.yaml``; return name -> value.
+
+    Parameters are read-only (set at start-up) except those named in ``writable``.
+    """
+    return {name: declare_spec(node, spec, read_only=name not in writable)
             for name, spec in node_schema(node.NODE_NAME).items()}
 
 
@@ -138,6 +142,15 @@ def robot_params(node, values: dict, audit=False, allow=False) -> RobotParams:
         return RobotParams(**values)
     except RobotParamsError as exc:
         raise ParameterError(str(exc)) from None
+
+
+def per_joint(parameters: dict, name: str, n: int, default: float = 0.0) -> tuple:
+    """Return the declared per-joint array ``name``: n finite values; not given: ``default``."""
+    from ..control.pd_feedforward import joint_vector
+    try:
+        return joint_vector(repr(name), parameters[name], n, default=default)
+    except ValueError as exc:
+        raise ParameterError(f'parameter {exc}') from None
 
 
 def declare_joint_names(node, default=('joint1', 'joint2'), count=2):
