@@ -7,7 +7,6 @@ import time
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from rclpy.clock import Clock, ClockType
 from rclpy.event_handler import SubscriptionEventCallbacks
-from rclpy.exceptions import InvalidHandle
 from rclpy.node import Node
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray
@@ -20,6 +19,7 @@ from ..model.torque_split import PARTS
 from ..ros.node_main import run_node
 from ..ros.params import declare_parameters, joint_limits
 from ..ros.qos import DIAGNOSTICS_QOS, STREAM_QOS
+from ..ros.queued import take_queued
 from ..ros.robot_model import other_publishers, publisher_names, RobotModelSource
 from ..ros.throttled_log import ThrottledLog
 
@@ -240,14 +240,8 @@ class DynamicsNode(Node):
         their message info.
         """
         handler(msg, info)
-        subscription = self.subscription
         for _ in range(DRAIN_LIMIT):
-            try:
-                with subscription.handle:
-                    taken = subscription.handle.take_message(subscription.msg_type,
-                                                             subscription.raw)
-            except InvalidHandle:
-                return
+            taken = take_queued(self.subscription)
             if taken is None:
                 return
             handler(*taken)
