@@ -49,6 +49,7 @@ setup(
             'effort_controller = twolink_dynamics.nodes.effort_controller:main',
             'closed_loop_study = twolink_dynamics.tools.closed_loop_study:main',
             'compare_measured = twolink_dynamics.tools.compare_measured:main',
+            'excitation_trajectory = twolink_dynamics.tools.excitation_trajectory:main',
             'check_model = twolink_dynamics.tools.check_model:main',
             'plot_bags = twolink_dynamics.tools.plot_bags:main',
             'report = twolink_dynamics.tools.report:main',

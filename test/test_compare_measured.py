@@ -11,7 +11,7 @@ import pytest
 from sensor_msgs.msg import JointState
 
 from twolink_dynamics.analysis.measured import (accelerations, load_joint_states,
-                                                model_residuals)
+                                                local_polynomial, model_residuals)
 from twolink_dynamics.config_paths import robot_file
 from twolink_dynamics.model.robot_params import RobotParams
 from twolink_dynamics.model.torque_split import torque_split
@@ -50,7 +50,7 @@ def test_savgol_residual_of_the_exact_model_is_small(tmp_path, capsys):
 @pytest.mark.parametrize('fields, topic, message', [
     (('position', 'velocity', 'effort'), '/arm/joint_states', 'has no topic /joint_states'),
     (('position', 'velocity'), '/joint_states', 'effort'),
-    (('position', 'effort'), '/joint_states', 'velocity'),
+    (('velocity', 'effort'), '/joint_states', 'position'),
 ])
 def test_unusable_bags_get_a_clear_error(fields, topic, message, tmp_path, capsys):
     t, q, qd, qdd = smooth_motion(seconds=0.5)
@@ -60,6 +60,42 @@ def test_unusable_bags_get_a_clear_error(fields, topic, message, tmp_path, capsy
     err = capsys.readouterr().err
     assert message in err and 'Traceback' not in err
     assert compare_measured.main([str(tmp_path / 'missing')]) == 2
+
+
+def test_time_aware_savgol_equals_scipy_on_uniform_stamps():
+    from scipy.signal import savgol_filter
+    t, q, qd, qdd = smooth_motion()
+    got = local_polynomial(t, qd, 21, 3, (0, 1))
+    np.testing.assert_allclose(got[0], savgol_filter(qd, 21, 3, axis=0), atol=1e-12)
+    np.testing.assert_allclose(got[1], savgol_filter(qd, 21, 3, deriv=1, delta=0.01, axis=0),
+                               atol=1e-9)
+
+
+def test_jittered_recording_without_velocity_and_with_extra_joints(tmp_path, capsys):
+    rng = np.random.default_rng(1)
+    t = smooth_motion(rate=500.0)[0]
+    t = t + rng.uniform(-0.4e-3, 0.4e-3, len(t))                # jittered stamps
+    t = t[np.sort(rng.choice(len(t), int(0.95 * len(t)), replace=False))]   # 5 % dropped
+    q1, qd1, qdd1 = 0.6 * np.sin(0.9 * t), 0.54 * np.cos(0.9 * t), -0.486 * np.sin(0.9 * t)
+    q = np.stack([q1, -0.4 + 0.5 * np.sin(1.4 * t + 0.2)], -1)
+    qd = np.stack([qd1, 0.7 * np.cos(1.4 * t + 0.2)], -1)
+    qdd = np.stack([qdd1, -0.98 * np.sin(1.4 * t + 0.2)], -1)
+    effort = torque_split(ROBOT, q, qd, qdd).total
+    bag = str(tmp_path / 'arm')
+    extra = np.full((len(t), 1), 0.5)
+    write_joint_states_bag(bag, t, *(np.hstack([extra, x[:, ::-1]]) for x in (q, qd, effort)),
+                           names=('gripper', 'joint2', 'joint1'), fields=('position', 'effort'))
+    data = load_joint_states(bag)
+    assert data.qd is None and any('no velocity' in note for note in data.notes)
+    qd_s, qdd_s = accelerations(data, 'savgol', 31, 4)
+    interior = slice(20, -20)
+    np.testing.assert_allclose(qd_s[interior], qd[interior], atol=1e-5)
+    np.testing.assert_allclose(qdd_s[interior], qdd[interior], atol=1e-3)
+    assert compare_measured.main([bag, '--window', '31', '--polyorder', '4']) == 0
+    out = capsys.readouterr().out
+    assert 'non-uniform' in out and 'gripper' in out
+    assert compare_measured.main([bag, '--differentiator', 'backward']) == 2
+    assert 'has none' in capsys.readouterr().err
 
 
 @pytest.mark.ros
