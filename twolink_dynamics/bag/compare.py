@@ -11,7 +11,6 @@ equals NaN; NaN against a number is an infinite difference.
 """
 
 from dataclasses import dataclass, field
-import math
 import os
 from typing import Iterable, Optional, Union
 
@@ -19,6 +18,7 @@ import numpy as np
 
 from .reader import BagReader
 from .typestore import BagError
+from ..interface import stamp_to_ns
 
 __all__ = ['BagComparison', 'FieldStats', 'TopicComparison', 'compare_bags', 'exceeds',
            'format_comparison']
@@ -190,7 +190,7 @@ def _collect(bag, names):
     """Map each topic to a list of ``(stamp_ns, {field: {joint: value}}, no_point)``."""
     samples = {name: [] for name in names}
     for topic, msgtype, _, msg in bag.messages(names):
-        stamp = msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec
+        stamp = stamp_to_ns(msg.header.stamp)
         if msgtype == JOINT_STATE:
             source, joint_names = msg, list(msg.name)
         else:
@@ -205,14 +205,6 @@ def _collect(bag, names):
                 values[fname] = dict(zip(labels, array.tolist()))
         samples[topic].append((stamp, values, source is None))
     return samples
-
-
-def _difference(a, b):
-    """Return ``|a - b|``, 0 for NaN against NaN, infinite for NaN against a number."""
-    if a == b or (math.isnan(a) and math.isnan(b)):
-        return 0.0
-    diff = abs(a - b)
-    return math.inf if math.isnan(diff) else diff
 
 
 def _compare_topic(name, msgtype, samples_a, samples_b):
@@ -234,14 +226,16 @@ def _compare_topic(name, msgtype, samples_a, samples_b):
             mismatch |= set(joints_a) != set(joints_b)
             for joint in [j for j in joints_a if j in joints_b]:
                 diffs.setdefault(fname, {}).setdefault(joint, []).append(
-                    _difference(joints_a[joint], joints_b[joint]))
+                    (joints_a[joint], joints_b[joint]))
         result.layout_mismatches += int(mismatch)
     result.unmatched_b = sum(len(queue) for queue in by_stamp.values())
     for fname in FIELDS[msgtype]:
-        for joint, values in diffs.get(fname, {}).items():
-            array = np.asarray(values)
-            with np.errstate(over='ignore', invalid='ignore'):
-                rms = float(np.sqrt(np.mean(np.square(array))))
+        for joint, pairs in diffs.get(fname, {}).items():
+            a, b = np.asarray(pairs, dtype=float).T
+            with np.errstate(over='ignore', invalid='ignore'):  # NaN = NaN; NaN vs x: inf
+                diff = np.where((a == b) | (np.isnan(a) & np.isnan(b)), 0.0, np.abs(a - b))
+                diff[np.isnan(diff)] = np.inf
+                rms = float(np.sqrt(np.mean(np.square(diff))))
             result.fields.setdefault(fname, {})[joint] = FieldStats(
-                len(array), float(array.max()), rms)
+                len(diff), float(diff.max()), rms)
     return result

@@ -15,16 +15,16 @@ from rosbags.interfaces import MessageDefinitionFormat
 from rosbags.rosbag2 import Reader
 from rosbags.rosbag2.metadata import dump_qos_v9
 from rosbags.typesys.store import Typestore
-import yaml
 
 from .typestore import (
     BagError, decode_cdr, has_type, jazzy_typestore, new_jazzy_typestore,
     register_message_definition,
 )
+from .writer import read_metadata_yaml, STORAGE_EXTENSIONS
 
 __all__ = ['BagMessage', 'BagReader', 'BagTopic', 'bag_summary', 'open_bag', 'read_messages']
 
-_STORAGE_BY_SUFFIX = {'.mcap': 'mcap', '.db3': 'sqlite3'}
+_STORAGE_BY_SUFFIX = {suffix: storage for storage, suffix in STORAGE_EXTENSIONS.items()}
 _DEFINITION_ENCODINGS = {MessageDefinitionFormat.MSG: 'ros2msg',
                          MessageDefinitionFormat.IDL: 'ros2idl'}
 _INTERRUPTED_HINTS = ('magic', 'footer', 'summary', 'empty', 'truncated', 'unexpected end')
@@ -202,14 +202,12 @@ def _check_bag_path(path):
             raise BagError(f'{path} has no metadata.yaml, only {", ".join(storage_files)}: '
                            f'probably an interrupted recording; run "bag_tools repair {path}"')
         raise BagError(f'{path} is not a bag: no metadata.yaml and no .mcap / .db3 file')
+    info = read_metadata_yaml(path, strict=True)
     try:
-        info = yaml.safe_load(meta_path.read_text(encoding='utf-8'))
-        info = info['rosbag2_bagfile_information']
         return info['storage_identifier'], int(info['version'])
-    except (OSError, UnicodeDecodeError, yaml.YAMLError, KeyError, TypeError,
-            ValueError) as exc:
+    except (KeyError, TypeError, ValueError) as exc:
         raise BagError(f'{path} is not a readable bag: bad metadata.yaml '
-                       f'({type(exc).__name__}: {exc})'.replace('\n', ' ')) from None
+                       f'({type(exc).__name__}: {exc})') from None
 
 
 def _read_error(path, exc):

@@ -6,10 +6,12 @@ cut off or damaged (a chunk whose CRC fails), and the ``mcap`` writer writes tho
 a new file with index, summary and a ``rosbag2`` metadata record, which then replaces the old
 one (so repair needs free space for one copy).  A complete file is left untouched, and a
 finished file that is damaged inside is never cut.  sqlite3: sqlite rolls back the unfinished
-transaction; the committed messages are kept.  ``metadata.yaml`` is then rewritten, keeping the
-``custom_data`` and type hashes of the provisional one the writer keeps up to date.
+transaction and rosbags' reader counts the committed messages.  ``metadata.yaml`` is then
+rewritten, keeping the ``custom_data`` and type hashes of the provisional one the writer keeps
+up to date.
 """
 
+from contextlib import closing
 from dataclasses import dataclass, field
 import os
 from pathlib import Path
@@ -20,10 +22,13 @@ from mcap.opcode import Opcode
 from mcap.records import Attachment, Channel, Chunk, DataEnd, Header, Message, Metadata, Schema
 from mcap.stream_reader import breakup_chunk, StreamReader
 from mcap.writer import CompressionType, Writer as McapWriter
+from rosbags.rosbag2 import Reader, ReaderError
+from rosbags.rosbag2.metadata import dump_qos_v9
 
 from .typestore import BagError, has_type, message_definition
 from .writer import (
-    build_metadata, metadata_text, read_metadata_yaml, STORAGE_EXTENSIONS, write_metadata_yaml,
+    build_metadata, finish_mcap, metadata_text, read_metadata_yaml, STORAGE_EXTENSIONS,
+    write_metadata_yaml,
 )
 
 __all__ = ['RepairReport', 'repair_bag']
@@ -125,52 +130,69 @@ def _storage_files(path, old):
     return ('mcap' if kinds == {'.mcap'} else 'sqlite3'), files
 
 
-class _Scan:
-    """The intact data section at the start of an MCAP file."""
+class _NoWriter:
+    """Stands in for the MCAP writer while a file is only scanned."""
 
-    def __init__(self, size):
-        self.size, self.kept = size, 0  # kept: end of the last intact data record
-        self.complete = self.data_end = self.rebuilt = False
-        self.header = Header('ros2', 'twolink_dynamics repair_bag')
+    def __getattr__(self, name):
+        return lambda *args: None
+
+
+class _Scan:
+    """The intact data section at the start of an MCAP file, copied to ``writer`` if given."""
+
+    def __init__(self, handle, writer=None):
+        self.size, self.kept = os.fstat(handle.fileno()).st_size, 0  # kept: end of intact part
+        self.complete = self.data_end = self.rebuilt = self.has_rosbag2_record = False
+        self.writer, self.started = writer or _NoWriter(), False
         self.schemas, self.channels, self.counts = {}, {}, {}
-        self.first_ns, self.last_ns, self.has_rosbag2_record = 2**63 - 1, 0, False
+        self.schema_ids, self.channel_ids = {0: 0}, {}
+        self.first_ns, self.last_ns = 2**63 - 1, 0
+        handle.seek(0)
+        try:
+            for record in StreamReader(handle, emit_chunks=True).records:
+                self.data_end |= isinstance(record, DataEnd)
+                if not self.data_end:  # the summary is read to check it, rebuilt anyway
+                    for item in breakup_chunk(record, validate_crc=True) \
+                            if isinstance(record, Chunk) else [record]:
+                        self._add(item)
+                    self.kept = handle.tell()
+            self.complete = True
+        except Exception:  # whatever does not parse ends the intact part
+            pass
+        if not self.started:
+            self.writer.start('ros2', 'twolink_dynamics repair_bag')
 
     @property
     def dropped(self):
         return self.size - self.kept if self.rebuilt else 0
 
-    def records(self, handle):
-        """Yield the intact records of the data section, those of chunks one by one."""
-        handle.seek(0)
-        try:
-            for record in StreamReader(handle, emit_chunks=True).records:
-                if self.data_end:
-                    continue  # the summary: read to check it, rebuilt anyway
-                if isinstance(record, Chunk):
-                    yield from breakup_chunk(record, validate_crc=True)
-                elif isinstance(record, DataEnd):
-                    self.data_end = True
-                elif isinstance(record, Header):
-                    self.header = record
-                else:
-                    yield record
-                self.kept = self.kept if self.data_end else handle.tell()
-            self.complete = True
-        except Exception:  # whatever does not parse ends the intact part
-            pass
-
-    def add(self, record):
-        """Count one record of the data section."""
-        if isinstance(record, Schema):
-            self.schemas.setdefault(record.id, record)
-        elif isinstance(record, Channel):
-            self.channels.setdefault(record.id, record)
+    def _add(self, record):
+        """Count one record of the data section and copy it to the writer."""
+        writer = self.writer
+        if isinstance(record, Header):
+            writer.start(record.profile, record.library)
+            self.started = True
+        elif isinstance(record, Schema) and record.id not in self.schemas:
+            self.schemas[record.id] = record
+            self.schema_ids[record.id] = writer.register_schema(record.name, record.encoding,
+                                                                record.data)
+        elif isinstance(record, Channel) and record.id not in self.channels:
+            self.channels[record.id] = record
+            self.channel_ids[record.id] = writer.register_channel(
+                record.topic, record.message_encoding, self.schema_ids.get(record.schema_id, 0),
+                record.metadata)
         elif isinstance(record, Message) and record.channel_id in self.channels:
             self.counts[record.channel_id] = self.counts.get(record.channel_id, 0) + 1
             self.first_ns = min(self.first_ns, record.log_time)
             self.last_ns = max(self.last_ns, record.log_time)
+            writer.add_message(self.channel_ids[record.channel_id], record.log_time, record.data,
+                               record.publish_time, record.sequence)
         elif isinstance(record, Metadata):
             self.has_rosbag2_record |= record.name == 'rosbag2'
+            writer.add_metadata(record.name, record.metadata)
+        elif isinstance(record, Attachment):
+            writer.add_attachment(record.create_time, record.log_time, record.name,
+                                  record.media_type, record.data)
 
     def file_info(self, file):
         """Return ``(name, first_ns, last_ns, count)`` for build_metadata."""
@@ -180,30 +202,31 @@ class _Scan:
         """Return the topic dicts (for build_metadata) of the file's channels."""
         topics = []
         for channel_id, channel in sorted(self.channels.items()):
-            schema = self.schemas.get(channel.schema_id)
-            msgtype = schema.name if schema else ''
-            type_hash = channel.metadata.get('topic_type_hash') or \
-                old_hashes.get(channel.topic) or ''
-            if not type_hash and msgtype and has_type(msgtype):
-                type_hash = message_definition(msgtype)[1]
-            topics.append({'name': channel.topic, 'type': msgtype,
-                           'serialization_format': channel.message_encoding,
-                           'offered_qos_profiles': channel.metadata.get('offered_qos_profiles'),
-                           'type_description_hash': type_hash,
-                           'message_count': self.counts.get(channel_id, 0)})
+            schema, meta = self.schemas.get(channel.schema_id), channel.metadata
+            topics.append(_topic(channel.topic, schema.name if schema else '',
+                                 channel.message_encoding, meta.get('offered_qos_profiles'),
+                                 meta.get('topic_type_hash'), self.counts.get(channel_id, 0),
+                                 old_hashes))
         return topics
+
+
+def _topic(name, msgtype, fmt, qos, type_hash, count, old_hashes):
+    """Return one topic dict for build_metadata; a missing type hash as known before."""
+    type_hash = type_hash or old_hashes.get(name) or ''
+    if not type_hash and msgtype and has_type(msgtype):
+        type_hash = message_definition(msgtype)[1]
+    return {'name': name, 'type': msgtype, 'serialization_format': fmt,
+            'offered_qos_profiles': qos, 'type_description_hash': type_hash,
+            'message_count': count}
 
 
 def _repair_mcap(file, old_hashes, custom_data):
     """Rewrite one MCAP file from its intact records unless it is complete; return its scan."""
     try:
         with open(file, 'rb') as handle:
-            head = handle.read(len(_MAGIC))
-            if not _MAGIC.startswith(head):
+            if not _MAGIC.startswith(handle.read(len(_MAGIC))):
                 raise BagError(f'cannot repair {file}: not an MCAP file (bad magic)')
-            scan = _Scan(os.fstat(handle.fileno()).st_size)
-            for record in scan.records(handle):
-                scan.add(record)
+            scan = _Scan(handle)
             if scan.complete:
                 return scan
             handle.seek(max(scan.size - _FOOTER_SIZE, len(_MAGIC)))
@@ -214,7 +237,13 @@ def _repair_mcap(file, old_hashes, custom_data):
                                f'data is damaged at byte {scan.kept}; not cutting it')
             tmp = file.with_name(file.name + '.repair')
             with open(tmp, 'wb') as out:
-                _write_mcap(out, scan, handle, file, old_hashes, custom_data)
+                writer = McapWriter(out, compression=CompressionType.NONE)
+                scan = _Scan(handle, writer)
+                if scan.has_rosbag2_record:
+                    writer.finish()
+                else:
+                    finish_mcap(writer, build_metadata('mcap', [scan.file_info(file)],
+                                                       scan.topics(old_hashes), custom_data))
                 out.flush()
                 os.fsync(out.fileno())
         os.replace(tmp, file)
@@ -224,71 +253,27 @@ def _repair_mcap(file, old_hashes, custom_data):
         raise BagError(f'cannot repair {file}: {exc.strerror or exc}') from None
 
 
-def _write_mcap(out, scan, handle, file, old_hashes, custom_data):
-    """Write the intact records of ``handle`` (as scanned before) as a complete MCAP file."""
-    writer = McapWriter(out, compression=CompressionType.NONE)
-    writer.start(scan.header.profile, scan.header.library)
-    schema_ids, channel_ids = {0: 0}, {}
-    for record in _Scan(scan.size).records(handle):
-        if isinstance(record, Schema) and record.id not in schema_ids:
-            schema_ids[record.id] = writer.register_schema(record.name, record.encoding,
-                                                           record.data)
-        elif isinstance(record, Channel) and record.id not in channel_ids:
-            channel_ids[record.id] = writer.register_channel(
-                record.topic, record.message_encoding, schema_ids.get(record.schema_id, 0),
-                record.metadata)
-        elif isinstance(record, Message) and record.channel_id in channel_ids:
-            writer.add_message(channel_ids[record.channel_id], record.log_time, record.data,
-                               record.publish_time, record.sequence)
-        elif isinstance(record, Metadata):
-            writer.add_metadata(record.name, record.metadata)
-        elif isinstance(record, Attachment):
-            writer.add_attachment(record.create_time, record.log_time, record.name,
-                                  record.media_type, record.data)
-    if not scan.has_rosbag2_record:
-        writer.flush()
-        info = build_metadata('mcap', [scan.file_info(file)], scan.topics(old_hashes),
-                              custom_data)
-        writer.add_metadata('rosbag2', {'serialized_metadata': metadata_text(info).strip()})
-    writer.finish()
-
-
 def _sqlite_contents(file, old_hashes):
     """Return ``(file_info, topics)`` of the committed messages of one .db3 file."""
     try:
-        conn = sqlite3.connect(f'file:{file}', uri=True)  # rolls back what was not committed
-        try:
-            rows = conn.execute('SELECT id, name, type, serialization_format, '
-                                'offered_qos_profiles FROM topics ORDER BY id').fetchall()
-            try:
-                hashes = dict(conn.execute('SELECT id, type_description_hash FROM topics'))
-            except sqlite3.Error:
-                hashes = {}
-            stats = {r[0]: r[1:] for r in conn.execute(
-                'SELECT topic_id, COUNT(*), MIN(timestamp), MAX(timestamp) FROM messages '
-                'GROUP BY topic_id')}
-        finally:
-            conn.close()
-    except sqlite3.Error as exc:
+        with closing(sqlite3.connect(f'file:{file}', uri=True)) as conn:
+            conn.execute('SELECT COUNT(*) FROM topics')  # rolls back what was not committed
+        with Reader(file) as reader:
+            count = reader.message_count
+            info = (file.name, reader.start_time if count else 0,
+                    reader.end_time - 1 if count else 0, count)
+            return info, [_topic(c.topic, c.msgtype, c.ext.serialization_format,
+                                 dump_qos_v9(c.ext.offered_qos_profiles), c.digest, c.msgcount,
+                                 old_hashes) for c in reader.connections]
+    except (sqlite3.Error, ReaderError) as exc:
         raise BagError(f'cannot repair {file}: {exc}') from None
-    info = (file.name, min((s[1] for s in stats.values()), default=0),
-            max((s[2] for s in stats.values()), default=0), sum(s[0] for s in stats.values()))
-    return info, [{'name': name, 'type': msgtype, 'serialization_format': fmt,
-                   'offered_qos_profiles': qos or '',
-                   'type_description_hash': hashes.get(topic_id) or old_hashes.get(name) or '',
-                   'message_count': stats.get(topic_id, (0,))[0]}
-                  for topic_id, name, msgtype, fmt, qos in rows]
 
 
 def _sqlite_store_metadata(file, info):
     """Store the metadata in the db3 ``metadata`` table, as rosbag2 does on close."""
-    conn = sqlite3.connect(f'file:{file}', uri=True)
-    try:
-        tables = {r[0] for r in conn.execute("SELECT name FROM sqlite_master WHERE type='table'")}
-        if 'metadata' in tables:
+    with closing(sqlite3.connect(f'file:{file}', uri=True)) as conn, conn:
+        if conn.execute("SELECT 1 FROM sqlite_master WHERE type='table' AND name='metadata'"
+                        ).fetchone():
             conn.execute('DELETE FROM metadata')
             conn.execute('INSERT INTO metadata(metadata_version, metadata) VALUES(?, ?)',
                          (info['version'], metadata_text(info).strip()))
-            conn.commit()
-    finally:
-        conn.close()

@@ -9,7 +9,6 @@ SIGKILL.
 """
 
 import errno
-import functools
 import json
 import os
 from pathlib import Path
@@ -20,6 +19,9 @@ import time
 from typing import Any, Mapping, Optional
 
 from mcap.writer import CompressionType, Writer as McapWriter
+from rosbags.interfaces import (
+    Qos, QosDurability, QosHistory, QosLiveliness, QosReliability, QosTime,
+)
 from rosbags.rosbag2 import StoragePlugin, Writer, WriterError
 from rosbags.rosbag2.metadata import dump_qos_v9, parse_qos
 from rosbags.typesys.store import Typestore
@@ -28,24 +30,17 @@ import yaml
 from .typestore import BagError, encode_cdr, jazzy_typestore, message_definition
 
 __all__ = ['BagWriter', 'INFINITE_DURATION', 'STORAGE_EXTENSIONS', 'build_metadata',
-           'is_bag_dir', 'metadata_text', 'qos_profiles_yaml', 'read_metadata_yaml',
-           'to_custom_data', 'write_metadata_yaml']
+           'finish_mcap', 'is_bag_dir', 'metadata_text', 'qos_profiles_yaml',
+           'read_metadata_yaml', 'to_custom_data', 'write_metadata_yaml']
 
 #: rosbag2 storage identifier -> storage file extension.
 STORAGE_EXTENSIONS = {'mcap': '.mcap', 'sqlite3': '.db3'}
 
 #: RMW_DURATION_INFINITE as rmw reports it for a publisher's deadline, lifespan and lease.
-INFINITE_DURATION = {'sec': 9223372036, 'nsec': 854775807}
+INFINITE_DURATION = QosTime(sec=9223372036, nsec=854775807)
 
 #: ``ros_distro`` of metadata.yaml: $ROS_DISTRO as rosbag2 writes it, else jazzy.
 ROS_DISTRO = os.environ.get('ROS_DISTRO') or 'jazzy'
-
-_QOS_CHOICES = {
-    'reliability': ('reliable', 'best_effort', 'system_default', 'best_available', 'unknown'),
-    'durability': ('volatile', 'transient_local', 'system_default', 'best_available',
-                   'unknown'),
-    'history': ('keep_last', 'keep_all', 'system_default', 'unknown'),
-}
 
 
 def qos_profiles_yaml(reliability: str = 'reliable', durability: str = 'volatile',
@@ -56,18 +51,19 @@ def qos_profiles_yaml(reliability: str = 'reliable', durability: str = 'volatile
     ``ros2 bag record`` stores what discovery reports: for Fast DDS ``history: unknown`` and
     ``depth: 0``.
     """
-    profile = {'history': history, 'depth': depth, 'reliability': reliability,
-               'durability': durability}
-    for key, choices in _QOS_CHOICES.items():
-        if profile[key] not in choices:
-            raise BagError(f'invalid QoS {key} {profile[key]!r}; expected one of '
-                           f'{", ".join(choices)}')
+    policies = []
+    for key, enum, value in (('history', QosHistory, history),
+                             ('reliability', QosReliability, reliability),
+                             ('durability', QosDurability, durability)):
+        choices = {name.lower(): member for name, member in enum.__members__.items()}
+        if not isinstance(value, str) or value not in choices:
+            raise BagError(f'invalid QoS {key} {value!r}; expected one of {", ".join(choices)}')
+        policies.append(choices[value])
     if isinstance(depth, bool) or not isinstance(depth, int) or depth < 0:
         raise BagError(f'invalid QoS depth {depth!r}; expected an integer >= 0')
-    profile.update(deadline=dict(INFINITE_DURATION), lifespan=dict(INFINITE_DURATION),
-                   liveliness='automatic', liveliness_lease_duration=dict(INFINITE_DURATION),
-                   avoid_ros_namespace_conventions=False)
-    return yaml.safe_dump([profile], sort_keys=False).strip()
+    qos = Qos(policies[0], depth, *policies[1:], INFINITE_DURATION, INFINITE_DURATION,
+              QosLiveliness.AUTOMATIC, INFINITE_DURATION, False)
+    return yaml.safe_dump(dump_qos_v9([qos]), sort_keys=False).strip()
 
 
 def to_custom_data(values: Mapping[str, Any], prefix: str = '') -> dict[str, str]:
@@ -121,14 +117,23 @@ def metadata_text(info: dict) -> str:
     return yaml.safe_dump(info, default_flow_style=False, sort_keys=False, width=1 << 30)
 
 
-def read_metadata_yaml(bag_dir: os.PathLike) -> dict:
-    """Return the ``rosbag2_bagfile_information`` of ``bag_dir/metadata.yaml``, else ``{}``."""
+def read_metadata_yaml(bag_dir: os.PathLike, strict: bool = False) -> dict:
+    """
+    Return the ``rosbag2_bagfile_information`` of ``bag_dir/metadata.yaml``.
+
+    An unreadable or malformed file gives ``{}``, or with ``strict`` a :class:`BagError`.
+    """
     try:
         text = (Path(bag_dir) / 'metadata.yaml').read_text(encoding='utf-8')
         info = yaml.safe_load(text)['rosbag2_bagfile_information']
-    except (OSError, UnicodeDecodeError, yaml.YAMLError, KeyError, TypeError):
-        return {}
-    return info if isinstance(info, dict) else {}
+        if not isinstance(info, dict):
+            raise TypeError(f'rosbag2_bagfile_information is a {type(info).__name__}')
+        return info
+    except (OSError, UnicodeDecodeError, yaml.YAMLError, KeyError, TypeError) as exc:
+        if not strict:
+            return {}
+        raise BagError(f'{bag_dir} is not a readable bag: bad metadata.yaml '
+                       f'({type(exc).__name__}: {exc})'.replace('\n', ' ')) from None
 
 
 def write_metadata_yaml(bag_dir: os.PathLike, info: dict) -> None:
@@ -144,6 +149,13 @@ def is_bag_dir(path: os.PathLike) -> bool:
     path = Path(path)
     return path.is_dir() and ((path / 'metadata.yaml').exists() or any(
         p.suffix in ('.mcap', '.db3') for p in path.iterdir() if p.is_file()))
+
+
+def finish_mcap(writer: McapWriter, info: dict) -> None:
+    """End an MCAP file as rosbag2 does: the ``rosbag2`` record after the last chunk."""
+    writer.flush()
+    writer.add_metadata('rosbag2', {'serialized_metadata': metadata_text(info).strip()})
+    writer.finish()
 
 
 class _McapStorage:
@@ -172,9 +184,7 @@ class _McapStorage:
             os.fsync(self.file.fileno())
 
     def close(self, info):
-        self.mcap.flush()  # the metadata record after the last chunk, as rosbag2 has it
-        self.mcap.add_metadata('rosbag2', {'serialized_metadata': metadata_text(info).strip()})
-        self.mcap.finish()
+        finish_mcap(self.mcap, info)
         self.file.close()
 
     def abort(self):
@@ -211,15 +221,6 @@ class _Sqlite3Storage:
         self.rosbag.abort()
 
 
-def _locked(method):
-    """Run ``method`` holding the writer's lock."""
-    @functools.wraps(method)
-    def wrapper(self, *args, **kwargs):
-        with self._lock:
-            return method(self, *args, **kwargs)
-    return wrapper
-
-
 class BagWriter:
     """
     Write one rosbag2 bag (``storage`` ``'mcap'`` or ``'sqlite3'``); a context manager.
@@ -248,15 +249,15 @@ class BagWriter:
         self._failed, self._closed, self._lock = None, False, threading.RLock()
         for key, value in (custom_data or {}).items():
             self.set_custom_data(key, value)
-        self._prepare_path(overwrite)
+        self._storage = None
         try:
+            self._prepare_path(overwrite)
             if storage == 'mcap':
                 self.path.mkdir(parents=True)
                 self._storage = _McapStorage(self.storage_file)
             else:
                 self._storage = _Sqlite3Storage(self.path)
         except (OSError, WriterError, sqlite3.Error) as exc:
-            self._storage = None
             raise BagError(f'cannot create bag {self.path}: {_reason(exc)}') from None
         self._last_flush = time.monotonic()
         try:
@@ -285,15 +286,14 @@ class BagWriter:
         """Return a copy of the custom_data that goes into metadata.yaml."""
         return dict(self._custom_data)
 
-    @_locked
     def set_custom_data(self, key: str, value: str) -> None:
         """Set one custom_data entry (both strings); allowed until :meth:`close`."""
         if not isinstance(key, str) or not isinstance(value, str):
             raise BagError(f'custom_data of bag {self.path} must map str to str, got '
                            f'{key!r}: {value!r} (use to_custom_data)')
-        self._custom_data[key] = value
+        with self._lock:
+            self._custom_data[key] = value
 
-    @_locked
     def add_topic(self, name: str, msgtype: str, offered_qos_profiles: str = '', *,
                   msgdef: Optional[str] = None, type_hash: Optional[str] = None) -> None:
         """
@@ -302,90 +302,91 @@ class BagWriter:
         ``offered_qos_profiles`` is the YAML text rosbag2 stores (:func:`qos_profiles_yaml`).
         Definition (ros2msg text) and RIHS01 hash come from the typestore unless given.
         """
-        self._check_open()
-        if name in self._topics:
-            raise BagError(f'topic {name!r} was already added to bag {self.path}')
-        qos_text = offered_qos_profiles or ''
-        if not isinstance(qos_text, str):
-            raise BagError(f'offered_qos_profiles of {name!r} must be YAML text')
-        try:
-            profiles = parse_qos(qos_text) if qos_text else []
-        except Exception as exc:
-            raise BagError(f'invalid offered_qos_profiles for topic {name!r} of bag '
-                           f'{self.path}: {exc!r}') from None
-        if msgdef is None or type_hash is None:
-            text, rihs01 = message_definition(msgtype, self.typestore)
-            msgdef = text if msgdef is None else msgdef
-            type_hash = rihs01 if type_hash is None else type_hash
-        try:
-            channel = self._storage.add_topic(name, msgtype, msgdef, type_hash, qos_text,
-                                              profiles)
-        except (OSError, WriterError, sqlite3.Error) as exc:
-            raise BagError(f'cannot add topic {name!r} to bag {self.path}: {exc}') from None
-        self._topics[name], self._counts[name] = (msgtype, profiles, type_hash, channel), 0
+        with self._lock:
+            self._check_open()
+            if name in self._topics:
+                raise BagError(f'topic {name!r} was already added to bag {self.path}')
+            qos_text = offered_qos_profiles or ''
+            if not isinstance(qos_text, str):
+                raise BagError(f'offered_qos_profiles of {name!r} must be YAML text')
+            try:
+                profiles = parse_qos(qos_text)
+            except Exception as exc:
+                raise BagError(f'invalid offered_qos_profiles for topic {name!r} of bag '
+                               f'{self.path}: {exc!r}') from None
+            if msgdef is None or type_hash is None:
+                text, rihs01 = message_definition(msgtype, self.typestore)
+                msgdef = text if msgdef is None else msgdef
+                type_hash = rihs01 if type_hash is None else type_hash
+            try:
+                channel = self._storage.add_topic(name, msgtype, msgdef, type_hash, qos_text,
+                                                  profiles)
+            except (OSError, WriterError, sqlite3.Error) as exc:
+                raise BagError(f'cannot add topic {name!r} to bag {self.path}: {exc}') from None
+            self._topics[name], self._counts[name] = (msgtype, profiles, type_hash, channel), 0
 
-    @_locked
     def write(self, topic: str, timestamp_ns: int, raw_cdr: bytes) -> None:
         """Write one serialized (CDR) message of ``topic`` at bag time ``timestamp_ns``."""
-        self._check_open()
-        channel = self._topic(topic)[3]
-        if isinstance(timestamp_ns, bool) or not isinstance(timestamp_ns, int) \
-                or timestamp_ns < 0:
-            raise BagError(f'invalid timestamp {timestamp_ns!r} for bag {self.path}: expected '
-                           f'integer nanoseconds >= 0')
-        try:
-            self._storage.write(channel, timestamp_ns, raw_cdr)
-        except (OSError, sqlite3.Error) as exc:
-            self._fail(exc, 'write to')
-        self._counts[topic] += 1
-        self._first_ns = min(self._first_ns, timestamp_ns)
-        self._last_ns = max(self._last_ns, timestamp_ns)
-        if self.flush_interval is not None and \
-                time.monotonic() - self._last_flush >= self.flush_interval:
-            self.flush()
+        with self._lock:
+            self._check_open()
+            channel = self._topic(topic)[3]
+            if isinstance(timestamp_ns, bool) or not isinstance(timestamp_ns, int) \
+                    or timestamp_ns < 0:
+                raise BagError(f'invalid timestamp {timestamp_ns!r} for bag {self.path}: '
+                               f'expected integer nanoseconds >= 0')
+            try:
+                self._storage.write(channel, timestamp_ns, raw_cdr)
+            except (OSError, sqlite3.Error) as exc:
+                self._fail(exc, 'write to')
+            self._counts[topic] += 1
+            self._first_ns = min(self._first_ns, timestamp_ns)
+            self._last_ns = max(self._last_ns, timestamp_ns)
+            if self.flush_interval is not None and \
+                    time.monotonic() - self._last_flush >= self.flush_interval:
+                self.flush()
 
     def write_message(self, topic: str, timestamp_ns: int, msg: Any) -> None:
         """Serialize rosbags message ``msg`` with the typestore and :meth:`write` it."""
         self.write(topic, timestamp_ns, encode_cdr(msg, self._topic(topic)[0], self.typestore))
 
-    @_locked
     def flush(self) -> None:
         """Put everything written so far on disk and refresh the provisional metadata.yaml."""
-        self._check_open()
-        try:
-            self._storage.flush(self.fsync)
-            write_metadata_yaml(self.path, self._metadata())
-        except (OSError, sqlite3.Error) as exc:
-            self._fail(exc, 'flush')
-        self._last_flush = time.monotonic()
+        with self._lock:
+            self._check_open()
+            try:
+                self._storage.flush(self.fsync)
+                write_metadata_yaml(self.path, self._metadata())
+            except (OSError, sqlite3.Error) as exc:
+                self._fail(exc, 'flush')
+            self._last_flush = time.monotonic()
 
-    @_locked
     def close(self) -> None:
         """Finish the bag (MCAP summary and index, final metadata.yaml); idempotent."""
-        if self._closed:
-            return
-        self._closed = True
-        if self._failed is not None:
-            return self.abort()
-        try:
-            info = self._metadata()
-            self._storage.close(info)
-            write_metadata_yaml(self.path, info)
-        except (OSError, sqlite3.Error) as exc:
-            self._failed = exc
-            self.abort()
-            raise BagError(f'cannot finish bag {self.path}: {_reason(exc)}') from None
+        with self._lock:
+            if self._closed:
+                return
+            if self._failed is not None:
+                return self.abort()
+            self._closed = True
+            try:
+                info = self._metadata()
+                self._storage.close(info)
+                write_metadata_yaml(self.path, info)
+            except (OSError, sqlite3.Error) as exc:
+                self._failed = exc
+                self.abort()
+                raise BagError(f'cannot finish bag {self.path}: {_reason(exc)}') from None
 
-    @_locked
     def abort(self) -> None:
         """Release the file without writing the summary (the bag then needs repair)."""
-        self._closed = True
-        storage, self._storage = self._storage, None
-        try:
-            if storage is not None:
-                storage.abort()
-        except Exception:  # an unflushable file (full disk) is closed all the same
-            pass
+        with self._lock:
+            self._closed = True
+            storage, self._storage = self._storage, None
+            try:
+                if storage is not None:
+                    storage.abort()
+            except Exception:  # an unflushable file (full disk) is closed all the same
+                pass
 
     def __enter__(self) -> 'BagWriter':
         """Return the writer (already open)."""
@@ -421,18 +422,14 @@ class BagWriter:
 
     def _prepare_path(self, overwrite):
         path = self.path
-        try:
-            if path.is_dir() and not any(path.iterdir()):
-                path.rmdir()
-            elif path.exists() or path.is_symlink():
-                if not is_bag_dir(path):
-                    raise BagError(f'{path} exists and is not a bag; not touching it')
-                if not overwrite:
-                    raise BagError(f'{path} already holds a bag; pass overwrite=True to '
-                                   f'replace it')
-                shutil.rmtree(path)
-        except OSError as exc:
-            raise BagError(f'cannot create bag {path}: {_reason(exc)}') from None
+        if path.is_dir() and not any(path.iterdir()):
+            path.rmdir()
+        elif path.exists() or path.is_symlink():
+            if not is_bag_dir(path):
+                raise BagError(f'{path} exists and is not a bag; not touching it')
+            if not overwrite:
+                raise BagError(f'{path} already holds a bag; pass overwrite=True to replace it')
+            shutil.rmtree(path)
 
     def _metadata(self):
         files = [(self.storage_file.name, self._first_ns, self._last_ns,
