@@ -23,7 +23,7 @@ fresh inputs arrive again. Each transition is reported once through ``on_event``
 
 from collections import deque
 import math
-from typing import Callable, NamedTuple, Optional, Sequence
+from typing import Any, Callable, Iterable, NamedTuple, Optional, Sequence, Tuple
 
 #: Why the controller is holding, or 'tracking'.
 STATES = ('tracking', 'no_setpoint', 'stale_setpoint', 'no_feedforward', 'stale_feedforward')
@@ -37,7 +37,9 @@ class Command(NamedTuple):
     state: str
 
 
-def pd_feedforward(kp, kd, q_des, qd_des, q, qd, feedforward):
+def pd_feedforward(kp: Sequence[float], kd: Sequence[float], q_des: Sequence[float],
+                   qd_des: Sequence[float], q: Sequence[float], qd: Sequence[float],
+                   feedforward: Sequence[float]) -> Tuple[float, ...]:
     """Return ``kp (q_des - q) + kd (qd_des - qd) + feedforward`` per joint (a tuple)."""
     return tuple(p * (qs - qm) + d * (vs - vm) + f
                  for p, d, qs, qm, vs, vm, f in zip(kp, kd, q_des, q, qd_des, qd, feedforward))
@@ -52,10 +54,10 @@ class StampedBuffer:
     def __len__(self):
         return len(self._items)
 
-    def clear(self):
+    def clear(self) -> None:
         self._items.clear()
 
-    def add(self, stamp_ns: int, value):
+    def add(self, stamp_ns: int, value: Any) -> None:
         """Store a sample; one stamped earlier than the newest restarts the buffer."""
         if self._items and stamp_ns < self._items[-1][0]:
             self._items.clear()
@@ -63,10 +65,10 @@ class StampedBuffer:
             self._items.pop()
         self._items.append((int(stamp_ns), value))
 
-    def newest(self):
+    def newest(self) -> Optional[Tuple[int, Any]]:
         return self._items[-1] if self._items else None
 
-    def at_or_before(self, stamp_ns: int):
+    def at_or_before(self, stamp_ns: int) -> Optional[Tuple[int, Any]]:
         """Return the newest ``(stamp_ns, value)`` stamped at or before ``stamp_ns``, or None."""
         for item in reversed(self._items):
             if item[0] <= stamp_ns:
@@ -74,7 +76,8 @@ class StampedBuffer:
         return None
 
 
-def joint_vector(name, values, n=None, low=-math.inf, default=None) -> tuple:
+def joint_vector(name: str, values: Optional[Iterable[float]], n: Optional[int] = None,
+                 low: float = -math.inf, default: Optional[float] = None) -> tuple:
     """
     Return one finite float >= ``low`` per joint (``n`` of them when given), as a tuple.
 
@@ -120,11 +123,11 @@ class EffortController:
         self._on_event = on_event or (lambda state, text: None)
         self.counts = dict.fromkeys(STATES, 0)
 
-    def add_setpoint(self, stamp_ns: int, q, qd):
+    def add_setpoint(self, stamp_ns: int, q: Sequence[float], qd: Sequence[float]) -> None:
         """Store a setpoint: position [rad] and velocity [rad/s] in joint order."""
         self.setpoints.add(stamp_ns, (tuple(q), tuple(qd)))
 
-    def add_feedforward(self, stamp_ns: int, effort):
+    def add_feedforward(self, stamp_ns: int, effort: Sequence[float]) -> None:
         """Store a feedforward effort [N m] in joint order, stamped like its setpoint."""
         self.feedforwards.add(stamp_ns, tuple(effort))
 
@@ -166,7 +169,7 @@ class EffortController:
         """Return the state (one of :data:`STATES`) a joint state at ``stamp_ns`` would get."""
         return self._inputs(stamp_ns)[0]
 
-    def update(self, stamp_ns: int, q, qd) -> Command:
+    def update(self, stamp_ns: int, q: Sequence[float], qd: Sequence[float]) -> Command:
         """Return the command for the joint state (position, velocity) stamped ``stamp_ns``."""
         q = tuple(float(v) for v in q)
         qd = tuple(float(v) for v in qd)

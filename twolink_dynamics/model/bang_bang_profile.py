@@ -10,9 +10,10 @@ At the switching instants the acceleration is taken from the left (``+a`` at ``t
 velocity gives; before ``t = 0`` the joint rests at ``theta0`` and after ``T`` at ``theta_f``.
 """
 
-from typing import NamedTuple
+from typing import NamedTuple, Optional
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 
 class JointMotion(NamedTuple):
@@ -32,7 +33,8 @@ def _as_joint_vector(name, value):
     return vector
 
 
-def bang_bang_profile(t, theta0, theta_f, duration) -> JointMotion:
+def bang_bang_profile(t: ArrayLike, theta0: ArrayLike, theta_f: ArrayLike,
+                      duration: float) -> JointMotion:
     """Evaluate eqs. (3.5)-(3.9) at the times ``t`` [s] for all joints at once."""
     theta0 = _as_joint_vector('theta0', theta0)
     theta_f = _as_joint_vector('theta_f', theta_f)
@@ -60,7 +62,9 @@ def bang_bang_profile(t, theta0, theta_f, duration) -> JointMotion:
     return JointMotion(q, qd, qdd)
 
 
-def duration_from_speed(theta0, theta_f, peak_speed=None, average_speed=None) -> float:
+def duration_from_speed(theta0: ArrayLike, theta_f: ArrayLike,
+                        peak_speed: Optional[float] = None,
+                        average_speed: Optional[float] = None) -> float:
     """
     Duration T [s] so the joint with the largest travel moves at the given speed [rad/s].
 

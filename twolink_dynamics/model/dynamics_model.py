@@ -16,6 +16,8 @@ from abc import ABC, abstractmethod
 import math
 from typing import Sequence, Tuple
 
+from numpy.typing import ArrayLike
+
 from .robot_params import RobotParams
 from .torque_split import PARTS, torque_split, torque_split_one, TorqueSplit
 
@@ -40,7 +42,7 @@ class DynamicsModel(ABC):
         return len(self.joint_names)
 
     @abstractmethod
-    def split(self, q, qd, qdd) -> TorqueSplit:
+    def split(self, q: ArrayLike, qd: ArrayLike, qdd: ArrayLike) -> TorqueSplit:
         """Split the torques of states given as arrays of shape (..., n), vectorised."""
 
     @abstractmethod
@@ -85,7 +87,7 @@ class PaperArmModel(DynamicsModel):
         """Return the names of joint 1 (vertical axis) and joint 2 (horizontal axis)."""
         return self._joint_names
 
-    def split(self, q, qd, qdd) -> TorqueSplit:
+    def split(self, q: ArrayLike, qd: ArrayLike, qdd: ArrayLike) -> TorqueSplit:
         """Evaluate (2.39)/(2.40) over arrays of shape (..., 2)."""
         return torque_split(self.params, q, qd, qdd)
 

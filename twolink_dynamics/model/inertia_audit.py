@@ -30,9 +30,11 @@ The bodies this package's robot implies (:func:`robot_bodies`):
 """
 
 import math
-from typing import NamedTuple, Optional, Tuple
+from typing import (Any, Dict, Iterable, List, Mapping, NamedTuple, Optional, Sequence, Tuple,
+                    Union)
 
 import numpy as np
+from numpy.typing import ArrayLike
 import yaml
 
 from .robot_params import PARAMETER_DOCS, RobotParams
@@ -66,7 +68,7 @@ class AuditResult(NamedTuple):
     links: tuple = ()
 
 
-def pseudo_inertia(mass, com, second_moment) -> np.ndarray:
+def pseudo_inertia(mass: float, com: ArrayLike, second_moment: ArrayLike) -> np.ndarray:
     """Return the 4x4 pseudo-inertia matrix of mass, centre of mass and S about the origin."""
     mass = float(mass)
     com = np.asarray(com, dtype=float).reshape(3)
@@ -78,7 +80,7 @@ def pseudo_inertia(mass, com, second_moment) -> np.ndarray:
     return j
 
 
-def paper_j1(m1=1.0, d1=1.0) -> np.ndarray:
+def paper_j1(m1: float = 1.0, d1: float = 1.0) -> np.ndarray:
     """Return J1 exactly as printed in (2.28) (not a physical body)."""
     return np.array([[0.0, 0.0, 0.0, 0.0],
                      [0.0, 0.0, 0.0, m1 * d1 / 2.0],
@@ -86,7 +88,7 @@ def paper_j1(m1=1.0, d1=1.0) -> np.ndarray:
                      [0.0, m1 * d1 / 2.0, 0.0, m1]])
 
 
-def paper_j2(m2=1.0, a2=1.0) -> np.ndarray:
+def paper_j2(m2: float = 1.0, a2: float = 1.0) -> np.ndarray:
     """Return J2 exactly as printed in (2.29): a uniform thin rod along x2."""
     return np.array([[m2 * a2 ** 2 / 3.0, 0.0, 0.0, -m2 * a2 / 2.0],
                      [0.0, 0.0, 0.0, 0.0],
@@ -94,12 +96,12 @@ def paper_j2(m2=1.0, a2=1.0) -> np.ndarray:
                      [-m2 * a2 / 2.0, 0.0, 0.0, m2]])
 
 
-def rod_link2(m2, a2) -> np.ndarray:
+def rod_link2(m2: float, a2: float) -> np.ndarray:
     """Return link 2 as this package models it: uniform thin rod, COM (-a2/2, 0, 0)."""
     return paper_j2(m2, a2)
 
 
-def cylinder_link1(m1, d1, i1) -> np.ndarray:
+def cylinder_link1(m1: float, d1: float, i1: float) -> np.ndarray:
     """
     Return link 1 as a uniform solid cylinder coaxial with the joint-1 axis (y1).
 
@@ -126,7 +128,7 @@ def _direction(vector):
     return f'direction {_vec(vector * np.sign(vector[k]))}'
 
 
-def audit_pseudo_inertia(matrix, name='link') -> LinkAudit:
+def audit_pseudo_inertia(matrix: ArrayLike, name: str = 'link') -> LinkAudit:
     """Check one pseudo-inertia matrix; findings say in plain words what fails and by how much."""
     findings = []
     try:
@@ -205,7 +207,8 @@ def _param(values, name, default):
         return math.nan
 
 
-def robot_bodies(params) -> Tuple[np.ndarray, np.ndarray]:
+def robot_bodies(params: Union[RobotParams, Mapping[str, Any]]
+                 ) -> Tuple[np.ndarray, np.ndarray]:
     """
     Return the pseudo-inertia matrices (J1, J2) of the bodies the robot parameters imply.
 
@@ -231,7 +234,7 @@ def robot_bodies(params) -> Tuple[np.ndarray, np.ndarray]:
     return cylinder_link1(m1, d1, i1), j2
 
 
-def audit_robot(params) -> AuditResult:
+def audit_robot(params: Union[RobotParams, Mapping[str, Any]]) -> AuditResult:
     """
     Check that the robot parameters describe physically possible links.
 
@@ -284,7 +287,7 @@ def audit_robot(params) -> AuditResult:
     return AuditResult(not findings, findings, notes, links)
 
 
-def load_pseudo_inertia_file(path):
+def load_pseudo_inertia_file(path: str) -> List[Tuple[str, np.ndarray]]:
     """
     Read pseudo-inertia matrices from YAML; return a list of ``(name, 4x4 array)``.
 
@@ -318,7 +321,7 @@ def load_pseudo_inertia_file(path):
     return result
 
 
-def audit_matrices(named_matrices) -> AuditResult:
+def audit_matrices(named_matrices: Iterable[Tuple[str, ArrayLike]]) -> AuditResult:
     """Audit ``[(name, 4x4), ...]``; ok when every matrix is a valid body."""
     links = tuple(audit_pseudo_inertia(m, name) for name, m in named_matrices)
     findings = [f for link in links for f in link.findings]
@@ -345,7 +348,9 @@ def _a12(q2, a2):
                      [0.0, 0.0, 0.0, 1.0]])
 
 
-def lagrangian_torques(j1, j2, d1, a2, g, q, qd, qdd):
+def lagrangian_torques(j1: ArrayLike, j2: ArrayLike, d1: float, a2: float, g: float,
+                       q: Sequence[float], qd: Sequence[float],
+                       qdd: Sequence[float]) -> Dict[str, np.ndarray]:
     """
     Return joint torques from the generic Lagrangian of two links with pseudo-inertias j1, j2.
 
@@ -375,7 +380,8 @@ def lagrangian_torques(j1, j2, d1, a2, g, q, qd, qdd):
             'total': inertial + velocity + gravity}
 
 
-def torque_equivalence(params: RobotParams, j1=None, samples=200, seed=1):
+def torque_equivalence(params: RobotParams, j1: Optional[ArrayLike] = None, samples: int = 200,
+                       seed: Optional[int] = 1) -> float:
     """
     Return the largest |difference| [N m] between the generic Lagrangian and (2.39)/(2.40).
 

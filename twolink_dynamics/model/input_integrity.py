@@ -50,7 +50,7 @@ class InputIntegrity:
         """Count the samples that never reached the computation, all causes together."""
         return self.missed_before_join + self.missed_in_sequence + self.missed_in_stamps
 
-    def forget_publisher(self):
+    def forget_publisher(self) -> None:
         """Treat the next sample as the first of a publisher without counting a late join."""
         self._last_sequence = 0
         self._intervals.clear()
@@ -90,6 +90,6 @@ class InputIntegrity:
         self._intervals.append(interval_ns)
         return 0
 
-    def new_stream(self):
+    def new_stream(self) -> None:
         """Forget the sample period: the stamps started a new stream."""
         self._intervals.clear()

@@ -29,9 +29,14 @@ The polynomial coefficients below are JTC's, term for term, with ``T`` the segme
 ``s = t - t0``.  JTC compares times in integer nanoseconds; here times are floats [s].
 """
 
-from typing import NamedTuple, Optional
+from typing import NamedTuple, Optional, Tuple, TYPE_CHECKING
 
 import numpy as np
+from numpy.typing import ArrayLike
+
+if TYPE_CHECKING:
+    from .dynamics_model import DynamicsModel
+    from .torque_split import TorqueSplit
 
 __all__ = ['JtcSample', 'Resampled', 'StartState', 'annotate', 'fill_accelerations',
            'linear_effort_error', 'point_states', 'resample', 'sample_jtc']
@@ -153,7 +158,9 @@ def _take(field, index):
     return None if field is None else field[index]
 
 
-def sample_jtc(times, positions, velocities=None, accelerations=None, efforts=None, t=None,
+def sample_jtc(times: ArrayLike, positions: ArrayLike, velocities: Optional[ArrayLike] = None,
+               accelerations: Optional[ArrayLike] = None, efforts: Optional[ArrayLike] = None,
+               t: Optional[ArrayLike] = None,
                start: Optional[StartState] = None) -> JtcSample:
     """
     Sample the trajectory at the times ``t`` [s] as JTC's ``Trajectory::sample`` does.
@@ -230,7 +237,8 @@ def sample_jtc(times, positions, velocities=None, accelerations=None, efforts=No
     return JtcSample(q, qd, qdd, effort)
 
 
-def fill_accelerations(times, positions, velocities) -> np.ndarray:
+def fill_accelerations(times: ArrayLike, positions: ArrayLike,
+                       velocities: Optional[ArrayLike]) -> np.ndarray:
     """
     Return the accelerations JTC's cubic Hermite spline implies at each point, shape (N, n).
 
@@ -257,7 +265,9 @@ def fill_accelerations(times, positions, velocities) -> np.ndarray:
     return result
 
 
-def point_states(times, positions, velocities=None, accelerations=None):
+def point_states(times: ArrayLike, positions: ArrayLike, velocities: Optional[ArrayLike] = None,
+                 accelerations: Optional[ArrayLike] = None
+                 ) -> Tuple[np.ndarray, np.ndarray, np.ndarray]:
     """
     Return (q, qd, qdd) at the points, shape (N, n), consistent with JTC's interpolation.
 
@@ -279,7 +289,8 @@ def point_states(times, positions, velocities=None, accelerations=None):
     return positions, velocities, accelerations
 
 
-def annotate(times, positions, velocities, accelerations, model):
+def annotate(times: ArrayLike, positions: ArrayLike, velocities: Optional[ArrayLike],
+             accelerations: Optional[ArrayLike], model: 'DynamicsModel') -> 'TorqueSplit':
     """
     Split the torques at every point of a trajectory with ``model.split``.
 
@@ -290,7 +301,8 @@ def annotate(times, positions, velocities, accelerations, model):
     return model.split(q, qd, qdd)
 
 
-def resample(times, positions, velocities, accelerations, period: float) -> Resampled:
+def resample(times: ArrayLike, positions: ArrayLike, velocities: Optional[ArrayLike],
+             accelerations: Optional[ArrayLike], period: float) -> Resampled:
     """
     Sample the JTC path of a trajectory on a grid ``times[0] + k * period`` plus the last point.
 
@@ -313,8 +325,9 @@ def resample(times, positions, velocities, accelerations, period: float) -> Resa
                      np.vstack([inner.qd, qd_end]), np.vstack([inner.qdd, qdd_end]))
 
 
-def linear_effort_error(times, positions, velocities, accelerations, model,
-                        samples_per_segment: int = 20) -> np.ndarray:
+def linear_effort_error(times: ArrayLike, positions: ArrayLike,
+                        velocities: Optional[ArrayLike], accelerations: Optional[ArrayLike],
+                        model: 'DynamicsModel', samples_per_segment: int = 20) -> np.ndarray:
     """
     Return, per joint, the largest |linear TOTAL between points - exact TOTAL on the JTC path|.
 

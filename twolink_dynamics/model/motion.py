@@ -6,7 +6,7 @@ motion's params file, so both agree on the duration and so on the sample count N
 """
 
 import math
-from typing import NamedTuple, Optional
+from typing import NamedTuple, Optional, Sequence
 
 from .bang_bang_profile import duration_from_speed
 from .paper_cases import PAPER_CASES
@@ -24,7 +24,9 @@ class Motion(NamedTuple):
     duration: float
 
 
-def resolve_motion(case, start, goal, duration, average_speed, peak_speed, n=2) -> Motion:
+def resolve_motion(case: str, start: Optional[Sequence[float]],
+                   goal: Optional[Sequence[float]], duration: float, average_speed: float,
+                   peak_speed: float, n: int = 2) -> Motion:
     """Start, goal ([rad] or [m], n joints) and T [s] from a paper case and/or parameters."""
     if case:
         if case not in PAPER_CASES:

@@ -6,7 +6,7 @@ average speed (9 s for fig05 and 6 s for fig22 are stated in the text).
 """
 
 import math
-from typing import NamedTuple, Tuple
+from typing import List, NamedTuple, Tuple
 
 
 class PaperCase(NamedTuple):
@@ -19,12 +19,12 @@ class PaperCase(NamedTuple):
     figures: str
 
     @property
-    def start_positions(self):
+    def start_positions(self) -> List[float]:
         """Start angles in rad."""
         return [math.radians(v) for v in self.start_deg]
 
     @property
-    def goal_positions(self):
+    def goal_positions(self) -> List[float]:
         """Goal angles in rad."""
         return [math.radians(v) for v in self.goal_deg]
 

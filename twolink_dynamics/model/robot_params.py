@@ -3,7 +3,7 @@
 from dataclasses import asdict, dataclass, fields
 import math
 import re
-from typing import Optional
+from typing import Optional, Sequence
 
 import yaml
 
@@ -77,7 +77,7 @@ class RobotParams:
                 f'(0 selects m1 d1^2/3), got {self.link1_axial_inertia!r}')
 
     @classmethod
-    def nonphysical(cls, **values) -> 'RobotParams':
+    def nonphysical(cls, **values: float) -> 'RobotParams':
         """
         Build parameters that may be physically impossible (negative masses or inertia).
 
@@ -139,7 +139,7 @@ def _find_robot_section(document, node_names):
     return document
 
 
-def read_robot_values(path: str, node_names=('dynamics_node',)) -> dict:
+def read_robot_values(path: str, node_names: Sequence[str] = ('dynamics_node',)) -> dict:
     """
     Read the robot parameters of a ROS 2 params file (``/**: ros__parameters:``) or flat YAML.
 
@@ -172,7 +172,8 @@ def read_robot_values(path: str, node_names=('dynamics_node',)) -> dict:
     return values
 
 
-def load_robot_params(path: str, node_names=('dynamics_node',)) -> RobotParams:
+def load_robot_params(path: str,
+                      node_names: Sequence[str] = ('dynamics_node',)) -> RobotParams:
     """Load and validate the robot parameters of a file (see :func:`read_robot_values`)."""
     return robot_params_from_mapping(read_robot_values(path, node_names),
                                      source=f'robot parameter file {path!r}')

@@ -8,7 +8,7 @@ A stamp that goes backwards, or a gap longer than ``max_gap``, starts a new stre
 """
 
 import math
-from typing import NamedTuple, Optional, Sequence
+from typing import List, NamedTuple, Optional, Sequence, Tuple
 
 from ..interface import joint_columns, JointOrderError
 
@@ -39,7 +39,7 @@ class JointSample(NamedTuple):
     new_stream: bool
 
 
-def joint_indices(names: Sequence[str], joint_names: Sequence[str]):
+def joint_indices(names: Sequence[str], joint_names: Sequence[str]) -> List[int]:
     """Index in ``names`` of every configured joint; extra names are ignored."""
     try:
         return joint_columns(names, joint_names)
@@ -47,7 +47,8 @@ def joint_indices(names: Sequence[str], joint_names: Sequence[str]):
         raise Rejected(exc.reason, str(exc)) from None
 
 
-def pick(values: Sequence[float], indices, field: str, n_names: int):
+def pick(values: Sequence[float], indices: Sequence[int], field: str,
+         n_names: int) -> Tuple[float, ...]:
     """Pick the configured joints' entries of one array field; check length and finiteness."""
     if len(values) == 0:
         raise Rejected(f'missing_{field}', f'message has no {field} values')
@@ -76,7 +77,7 @@ class SetpointStream:
         """Stamp of the previous accepted sample, None at the start of a stream."""
         return self._last_stamp_ns
 
-    def reset(self):
+    def reset(self) -> None:
         """Forget the previous sample: the next one starts a new stream."""
         self._last_stamp_ns = None
         self._last_qd = None
@@ -96,7 +97,8 @@ class SetpointStream:
             self._last_names = list(names)
         return self._last_indices
 
-    def from_joint_state(self, stamp_ns, names, position, velocity) -> JointSample:
+    def from_joint_state(self, stamp_ns: int, names: Sequence[str], position: Sequence[float],
+                         velocity: Sequence[float]) -> JointSample:
         """Validate one JointState's fields; acceleration by backward difference."""
         indices = self._indices(names)
         q = pick(position, indices, 'position', len(names))
@@ -109,8 +111,9 @@ class SetpointStream:
             qdd = tuple((v - v0) / dt for v, v0 in zip(qd, self._last_qd))
         return JointSample(stamp_ns, q, qd, qdd, new_stream)
 
-    def from_trajectory_point(self, stamp_ns, names, position, velocity,
-                              acceleration) -> JointSample:
+    def from_trajectory_point(self, stamp_ns: int, names: Sequence[str],
+                              position: Sequence[float], velocity: Sequence[float],
+                              acceleration: Sequence[float]) -> JointSample:
         """Validate one trajectory point's fields, keeping its exact accelerations."""
         indices = self._indices(names)
         q = pick(position, indices, 'position', len(names))
@@ -119,14 +122,14 @@ class SetpointStream:
         new_stream = self._check_stamp(stamp_ns)
         return JointSample(stamp_ns, q, qd, qdd, new_stream)
 
-    def accept(self, sample: JointSample):
+    def accept(self, sample: JointSample) -> None:
         """Make ``sample`` the previous one of the stream (call once it was used)."""
         self._last_stamp_ns = sample.stamp_ns
         self._last_qd = sample.qd
 
 
 def check_limits(values: Sequence[float], limits: Sequence[float], joint_names: Sequence[str],
-                 reason: str, what: str, unit: str):
+                 reason: str, what: str, unit: str) -> None:
     """Raise Rejected(``reason``) if any |value| is over its joint's limit."""
     over = [f'{name} |{value:.6g}| > {limit:.6g} {unit}'
             for name, value, limit in zip(joint_names, values, limits) if abs(value) > limit]

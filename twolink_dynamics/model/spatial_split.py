@@ -26,7 +26,10 @@ body's mass, centre of mass and rotational inertia about it (joint frame); ``top
 root) and the column of the joint in the input arrays.
 """
 
+from typing import Sequence, Tuple
+
 import numpy as np
+from numpy.typing import ArrayLike
 
 try:                                            # pragma: no branch
     import numba
@@ -42,8 +45,10 @@ GEOMETRY_WIDTH = 46
 _AXIS, _ROT, _ROT_K, _ROT_K2, _TRANS, _MASS, _COM, _INERTIA = 0, 3, 12, 21, 30, 33, 34, 37
 
 
-def pack_tree(kinds, parents, columns, axes, rotations, translations, masses, coms,
-              inertias):
+def pack_tree(kinds: Sequence[int], parents: Sequence[int], columns: Sequence[int],
+              axes: ArrayLike, rotations: ArrayLike, translations: ArrayLike,
+              masses: ArrayLike, coms: ArrayLike,
+              inertias: ArrayLike) -> Tuple[np.ndarray, np.ndarray]:
     """
     Return ``(geometry, topology)`` arrays of a tree for :func:`split_batch`.
 
@@ -369,7 +374,8 @@ if numba is not None:
 COMPILED = numba is not None
 
 
-def split_batch(q, qd, qdd, geometry, topology, gravity) -> np.ndarray:
+def split_batch(q: np.ndarray, qd: np.ndarray, qdd: np.ndarray, geometry: np.ndarray,
+                topology: np.ndarray, gravity: np.ndarray) -> np.ndarray:
     """
     Split states given as contiguous float64 arrays of shape (samples, n).
 
@@ -381,7 +387,8 @@ def split_batch(q, qd, qdd, geometry, topology, gravity) -> np.ndarray:
     return out
 
 
-def split_single_into(state, geometry, topology, gravity, work, out) -> None:
+def split_single_into(state: np.ndarray, geometry: np.ndarray, topology: np.ndarray,
+                      gravity: np.ndarray, work: np.ndarray, out: np.ndarray) -> None:
     """
     Split one state (float64 (3, n): q, qd, qdd) into ``out`` (5, n), PARTS order.
 

@@ -16,9 +16,10 @@ sum. CENT on joint 1, COR on joint 2 and GRV on joint 1 are identically zero.
 """
 
 import math
-from typing import NamedTuple
+from typing import NamedTuple, Sequence, Tuple
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from .robot_params import RobotParams
 
@@ -37,7 +38,8 @@ class TorqueSplit(NamedTuple):
     total: np.ndarray
 
 
-def torque_split(params: RobotParams, q, qd, qdd) -> TorqueSplit:
+def torque_split(params: RobotParams, q: ArrayLike, qd: ArrayLike,
+                 qdd: ArrayLike) -> TorqueSplit:
     """Evaluate (2.39)/(2.40) for arrays of states of shape (..., 2), vectorised."""
     q = np.asarray(q, dtype=float)
     qd = np.asarray(qd, dtype=float)
@@ -72,7 +74,8 @@ def torque_split(params: RobotParams, q, qd, qdd) -> TorqueSplit:
     return TorqueSplit(acc, cent, cor, grv, acc + cent + cor + grv)
 
 
-def torque_split_one(params: RobotParams, q, qd, qdd):
+def torque_split_one(params: RobotParams, q: Sequence[float], qd: Sequence[float],
+                     qdd: Sequence[float]) -> Tuple[Tuple[float, float], ...]:
     """
     Evaluate :func:`torque_split` for one state, with plain floats (fast path for nodes).
 

@@ -20,11 +20,15 @@ Arrays inside are in the model's joint order; the result is in the trajectory's 
 """
 
 import math
-from typing import NamedTuple, Optional, Sequence, Tuple
+from typing import NamedTuple, Optional, Sequence, Tuple, TYPE_CHECKING
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from .jtc_interpolation import point_states, resample, sample_jtc
+
+if TYPE_CHECKING:
+    from .dynamics_model import DynamicsModel
 
 __all__ = ['Annotation', 'MAX_POINTS', 'REASONS', 'REST_VELOCITY', 'SAMPLES_PER_SEGMENT',
            'TrajectoryArrays', 'TrajectoryRejected', 'annotate', 'path_effort_error',
@@ -141,7 +145,9 @@ def trajectory_arrays(joint_names: Sequence[str], times_ns: Sequence[int],
     return TrajectoryArrays(names, order, times, q[:, order], pick(qd), pick(qdd))
 
 
-def path_effort_error(times, positions, velocities, accelerations, efforts, model,
+def path_effort_error(times: ArrayLike, positions: ArrayLike, velocities: Optional[ArrayLike],
+                      accelerations: Optional[ArrayLike], efforts: ArrayLike,
+                      model: 'DynamicsModel',
                       samples_per_segment: int = SAMPLES_PER_SEGMENT) -> np.ndarray:
     """
     Return, per joint, the largest |JTC's linear effort - exact TOTAL on JTC's path|.
@@ -159,7 +165,7 @@ def path_effort_error(times, positions, velocities, accelerations, efforts, mode
     return np.max(np.abs(path.effort - exact), axis=0)
 
 
-def annotate(arrays: TrajectoryArrays, model, resample_period: float = 0.0,
+def annotate(arrays: TrajectoryArrays, model: 'DynamicsModel', resample_period: float = 0.0,
              max_effort_error: float = math.inf) -> Annotation:
     """Annotate checked ``arrays`` with the model's parts at every point (see the module)."""
     times_ns = arrays.times_ns

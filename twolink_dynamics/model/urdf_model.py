@@ -25,6 +25,7 @@ from typing import Dict, Mapping, Optional, Sequence, Tuple, Union
 import xml.etree.ElementTree as ElementTree
 
 import numpy as np
+from numpy.typing import ArrayLike
 import pinocchio as pin
 
 from . import spatial_split
@@ -322,7 +323,7 @@ class UrdfChainModel(DynamicsModel):
                 f'{qd.shape}, {qdd.shape}')
         return q, qd, qdd
 
-    def split(self, q, qd, qdd) -> TorqueSplit:
+    def split(self, q: ArrayLike, qd: ArrayLike, qdd: ArrayLike) -> TorqueSplit:
         """Split states given as arrays of shape (..., n) (joint_names order)."""
         q, qd, qdd = self._states(q, qd, qdd)
         if self._tree is None:
@@ -414,7 +415,7 @@ class UrdfChainModel(DynamicsModel):
         """Return the matrix (model nv, n) that maps qd to the model's velocities."""
         return self._velocity_map.copy()
 
-    def pinocchio_configuration(self, q) -> np.ndarray:
+    def pinocchio_configuration(self, q: ArrayLike) -> np.ndarray:
         """Return Pinocchio's configuration vector of the angles ``q`` (n,)."""
         angles = self._velocity_map @ np.asarray(q, dtype=float) + self._angle_offset
         out = []
@@ -422,19 +423,19 @@ class UrdfChainModel(DynamicsModel):
             out.extend((math.cos(angle), math.sin(angle)) if two else (angle,))
         return np.array(out)
 
-    def mass_matrix(self, q) -> np.ndarray:
+    def mass_matrix(self, q: ArrayLike) -> np.ndarray:
         """Return M(q) (n, n) of the computed joints (Pinocchio's CRBA, mimic joints mapped)."""
         a = self._velocity_map
         m = pin.crba(self._model, self._data, self.pinocchio_configuration(q))
         m = np.triu(m) + np.triu(m, 1).T
         return a.T @ m @ a
 
-    def potential_energy(self, q) -> float:
+    def potential_energy(self, q: ArrayLike) -> float:
         """Return the potential energy of gravity [J] at ``q`` (Pinocchio's convention)."""
         return float(pin.computePotentialEnergy(self._model, self._data,
                                                 self.pinocchio_configuration(q)))
 
-    def reference_split(self, q, qd, qdd) -> TorqueSplit:
+    def reference_split(self, q: ArrayLike, qd: ArrayLike, qdd: ArrayLike) -> TorqueSplit:
         """
         Split by the definitions with Pinocchio: n + 3 passes per sample (slow, exact).
 
