@@ -2,7 +2,10 @@
 bag_recorder: records topics to a rosbag2 bag (MCAP or sqlite3), as ``ros2 bag record`` does.
 
 Every message is kept as the serialized bytes received (no decode), stamped with the
-node's clock at reception. The run's parameters (robot, case) go into the bag's metadata.
+node's clock at reception. The run's parameters (robot, case) go into the bag's metadata,
+and so does the robot they name (``twolink_dynamics.robot``: the URDF's sha256, path and
+name, or the paper arm's parameters; see plots/robot_identity.py), so ``bag_tools compare``
+can tell bags of different robots apart.
 
 Partial bags (docs/reliability.md): the bag's ``custom_data`` says
 ``twolink_dynamics.complete: "false"`` from the moment it is opened (so a recorder that is
@@ -35,6 +38,7 @@ from std_srvs.srv import Trigger
 from ..bag.completeness import incomplete_marks, verdict_marks
 from ..bag.typestore import BagError
 from ..bag.writer import BagWriter
+from ..plots.robot_identity import ROBOT_KEY, robot_record
 from ..ros.message_types import message_class, qos_to_yaml
 from ..ros.node_main import EXECUTORS, run_draining_node
 from ..ros.params import declare, ParameterError
@@ -173,10 +177,15 @@ class BagRecorder(Node):
         return ''
 
     def run_parameters(self):
-        """Every parameter the recorder was given that is not its own: robot, case, rate."""
+        """
+        Every parameter the recorder was given that is not its own: robot, case, rate.
+
+        Also the robot they name, the URDF file hashed now (when the bag is opened).
+        """
         values = {name: list(value) if isinstance(value, (list, tuple)) else value
                   for name, value in self.passed_through.items()}
         return {'twolink_dynamics.parameters': json.dumps(values, sort_keys=True),
+                ROBOT_KEY: json.dumps(robot_record(values), sort_keys=True),
                 'twolink_dynamics.recorder': 'twolink_dynamics bag_recorder'}
 
     def completeness(self):

@@ -9,6 +9,12 @@ every figure of a run with a file name that carries the paper's figure number wh
 paper has that figure (``fig22_tau1_vs_theta1.png``); the others are named
 ``run-<case>_...`` (or ``<bag>_...`` for a bag that names no paper case).
 
+:func:`figure_plan` keeps these per-joint files for a bag of two joints.  A bag of any other
+number of joints n (a URDF arm) gets one figure per quantity instead, with one panel per
+joint (``<bag>_tau_vs_t.png``, ``<bag>_tau_vs_theta<k>.png``, ``<bag>_theta_vs_t.png``,
+``<bag>_qd_vs_t.png``, ``<bag>_qdd_vs_t.png``); each torque panel holds the five parts as the
+paper draws them.  Titles name the robot the bag was computed for (plots/robot_identity.py).
+
 :func:`missing_data` names what a bag lacks for the figures (the setpoints, or any of the five
 torque topics); the tools refuse such a bag (:class:`MissingDataError`, exit 2) instead of
 drawing empty figures.  A bag whose recording was cut short carries ``RunData.partial`` (the
@@ -32,12 +38,13 @@ from ..bag.writer import is_bag_dir  # noqa: E402
 from ..interface import stamp_to_ns  # noqa: E402
 from ..model.paper_cases import PAPER_CASES  # noqa: E402
 from ..model.torque_split import PART_LABELS, PARTS  # noqa: E402
+from .robot_identity import bag_robot, paper_parameters_text, PARAMETERS_KEY, Robot  # noqa
 
 __all__ = ['FigureSpec', 'MissingDataError', 'RunData', 'draw', 'figure_plan', 'find_bags',
-           'load_run', 'missing_data', 'motion_vs_time', 'require_figure_data',
-           'robot_text', 'save_figures', 'torque_vs_angle', 'torque_vs_time']
+           'load_run', 'missing_data', 'motion_panels', 'motion_vs_time', 'PAPER_JOINTS',
+           'require_figure_data', 'robot_text', 'run_robot_text', 'save_figures',
+           'torque_panels', 'torque_vs_angle', 'torque_vs_time']
 
-PARAMETERS_KEY = 'twolink_dynamics.parameters'
 SETPOINT_TOPICS = ('/joint_setpoints', '/joint_states')
 TRAJECTORY_TOPIC = '/joint_setpoint_trajectory'
 TORQUE_TOPICS = {'total': '/feedforward_effort', 'acc': '/feedforward_effort/acc',
@@ -49,6 +56,10 @@ COLOURS = {'acc': 'tab:blue', 'cent': 'tab:orange', 'cor': 'tab:green', 'grv': '
 #: Default figure size: 640 x 480 pixels at 80 dpi.
 FIGSIZE = (8.0, 6.0)
 DPI = 80
+#: Joints of a bag drawn one figure per joint, as the paper draws its arm (else: panels).
+PAPER_JOINTS = 2
+#: Size of one panel of an n-joint figure [in]; panels in 1 column up to 3 joints, else 2.
+PANEL_SIZE = (6.0, 2.4)
 
 _MOTION = {
     'position': ('theta', r'$\theta_{j}$ [deg]', 'joint angle'),
@@ -76,11 +87,13 @@ class RunData(NamedTuple):
     """
     Joint data of one bag, in SI units, joints in the order of the setpoint messages.
 
-    ``t`` [s] and ``q`` / ``qd`` / ``qdd`` (N, 2) are the setpoints (``qdd`` from the
-    trajectory topic's accelerations when recorded, else the backward difference of the
-    velocity); ``torque_t`` [s] and ``torques`` (part -> (M, 2) [N m]) the feedforward.  Time
-    zero is the first setpoint's header stamp.  ``partial`` is the "bag is PARTIAL: ..." line
-    of a recording that was cut short (see bag/completeness.py), else None.
+    ``joint_names`` are the n joints of the setpoints that the feedforward computed (all of
+    them when it has no torque topic).  ``t`` [s] and ``q`` / ``qd`` / ``qdd`` (N, n) are the
+    setpoints (``qdd`` from the trajectory topic's accelerations when recorded, else the
+    backward difference of the velocity); ``torque_t`` [s] and ``torques`` (part -> (M, n)
+    [N m]) the feedforward.  Time zero is the first setpoint's header stamp.  ``partial`` is
+    the "bag is PARTIAL: ..." line of a recording that was cut short (see
+    bag/completeness.py), else None; ``robot`` the :class:`~.robot_identity.Robot` of the bag.
     """
 
     path: str
@@ -95,16 +108,17 @@ class RunData(NamedTuple):
     torque_t: np.ndarray
     torques: dict
     partial: Optional[str] = None
+    robot: Optional[Robot] = None
 
     @property
     def moving_joint(self) -> int:
-        """Index of the joint the paper plots torques against (largest travel; joint 1 on ties)."""
-        if self.case in PAPER_CASES:
+        """Index of the joint the paper plots torques against (largest travel; first on ties)."""
+        if self.case in PAPER_CASES and len(self.joint_names) == PAPER_JOINTS:
             return PAPER_CASES[self.case].moving_joint
         if len(self.q) == 0:
             return 0
-        travel = np.abs(self.q[-1] - self.q[0])
-        return 0 if travel[0] >= travel[1] - 1e-12 else 1
+        travel = np.nan_to_num(np.abs(self.q[-1] - self.q[0]), nan=-1.0)
+        return int(np.flatnonzero(travel >= travel.max() - 1e-12)[0])
 
     def torque_angles(self, joint: int) -> np.ndarray:
         """Return the angle [rad] of ``joint`` at each torque sample (interpolated on stamps)."""
@@ -143,8 +157,7 @@ def load_run(path) -> RunData:
         setpoint_topic = next((t for t in SETPOINT_TOPICS if t in reader.topics), None)
         wanted = [t for t in [setpoint_topic, TRAJECTORY_TOPIC, *TORQUE_TOPICS.values()]
                   if t is not None and t in reader.topics]
-        joint_names = None
-        setpoints, accelerations, torques = [], {}, {p: [] for p in TORQUE_TOPICS}
+        raw_setpoints, accelerations, raw_torques = [], {}, {p: [] for p in TORQUE_TOPICS}
         topic_part = {v: k for k, v in TORQUE_TOPICS.items()}
         for message in (reader.messages(wanted) if wanted else ()):
             msg = message.msg
@@ -152,16 +165,19 @@ def load_run(path) -> RunData:
                 if msg.points and len(msg.points[0].accelerations):
                     accelerations[_stamp_ns(msg)] = (list(msg.joint_names),
                                                      msg.points[0].accelerations)
-                continue
-            if joint_names is None:
-                joint_names = list(msg.name)[:2]
-            if message.topic == setpoint_topic:
-                setpoints.append((_stamp_ns(msg), _by_name(msg.name, msg.position, joint_names),
-                                  _by_name(msg.name, msg.velocity, joint_names)))
+            elif message.topic == setpoint_topic:
+                raw_setpoints.append((_stamp_ns(msg), list(msg.name), msg.position,
+                                      msg.velocity))
             else:
-                torques[topic_part[message.topic]].append(
-                    (_stamp_ns(msg), _by_name(msg.name, msg.effort, joint_names)))
-    joint_names = joint_names or ['joint1', 'joint2']
+                raw_torques[topic_part[message.topic]].append(
+                    (_stamp_ns(msg), list(msg.name), msg.effort))
+    joint_names = _run_joint_names(raw_setpoints, raw_torques)
+    setpoints = [(stamp, _by_name(names, position, joint_names),
+                  _by_name(names, velocity, joint_names))
+                 for stamp, names, position, velocity in raw_setpoints]
+    torques = {part: [(stamp, _by_name(names, effort, joint_names))
+                      for stamp, names, effort in samples]
+               for part, samples in raw_torques.items()}
     setpoints.sort(key=lambda s: s[0])
     stamps = np.array([s[0] for s in setpoints], dtype=np.int64)
     starts = [s[0] for s in setpoints] or [v[0][0] for v in torques.values() if v] or [0]
@@ -195,7 +211,17 @@ def load_run(path) -> RunData:
     case = parameters.get('case')
     return RunData(str(path), name, case if isinstance(case, str) else None, parameters,
                    joint_names, t, q, qd, qdd,
-                   torque_t if torque_t is not None else np.zeros(0), parts, partial)
+                   torque_t if torque_t is not None else np.zeros(0), parts, partial,
+                   bag_robot(custom))
+
+
+def _run_joint_names(setpoints, torques) -> list:
+    """Return the setpoints' joints that the torques cover, in the setpoints' order."""
+    setpoint_names = setpoints[0][1] if setpoints else []
+    first = next((torques[p][0] for p in TORQUE_TOPICS if torques.get(p)), None)
+    torque_names = first[1] if first is not None else []
+    covered = [n for n in setpoint_names if n in torque_names]
+    return covered or list(setpoint_names) or list(torque_names) or ['joint1', 'joint2']
 
 
 class MissingDataError(BagError):
@@ -223,18 +249,18 @@ def require_figure_data(run: RunData):
 
 def robot_text(parameters: dict) -> str:
     """Return one line naming the robot parameters a bag recorded (or saying they are missing)."""
-    names = ('m1', 'm2', 'd1', 'a2', 'g')
-    if not all(isinstance(parameters.get(n), (int, float)) for n in names):
-        return 'robot parameters not recorded in the bag'
-    p = parameters
-    i1 = p.get('link1_axial_inertia') or p['m1'] * p['d1'] ** 2 / 3.0
-    text = (f'm1 = {p["m1"]:g} kg, m2 = {p["m2"]:g} kg, d1 = {p["d1"]:g} m, '
-            f'a2 = {p["a2"]:g} m, g = {p["g"]:g} m/s², I1 = {i1:.4g} kg m²')
-    if p.get('payload_mass'):
-        text += f', payload {p["payload_mass"]:g} kg'
-    if isinstance(p.get('rate'), (int, float)):
-        text += f', {p["rate"]:g} Hz'
+    text = paper_parameters_text(parameters)
+    if isinstance(parameters.get('rate'), (int, float)) and not text.endswith('in the bag'):
+        text += f', {parameters["rate"]:g} Hz'
     return text
+
+
+def run_robot_text(run: RunData) -> str:
+    """Return one line naming the robot of ``run``: its URDF, else the paper arm's parameters."""
+    if run.robot is None or run.robot.model != 'urdf':
+        return robot_text(run.parameters)
+    rate = run.parameters.get('rate')
+    return run.robot.text + (f', {rate:g} Hz' if isinstance(rate, (int, float)) else '')
 
 
 def _case_text(run: RunData) -> str:
@@ -248,19 +274,20 @@ def _new_figure(run: RunData, what: str, figure_number=None):
     ax = fig.add_subplot(1, 1, 1)
     paper = f' - cf. paper Fig. {figure_number}' if figure_number else ''
     partial = ' - PARTIAL bag (recording cut short)' if run.partial else ''
-    ax.set_title(f'{_case_text(run)}: {what}{paper}{partial}\n{robot_text(run.parameters)}',
+    ax.set_title(f'{_case_text(run)}: {what}{paper}{partial}\n{run_robot_text(run)}',
                  fontsize=9)
     ax.grid(True, alpha=0.3)
     return fig, ax
 
 
-def _torque_lines(ax, x, run: RunData, joint: int):
+def _torque_lines(ax, x, run: RunData, joint: int, legend=True):
     for part in PARTS:
         if part in run.torques:
             ax.plot(x, run.torques[part][:, joint], label=PART_LABELS[part],
                     color=COLOURS[part], linewidth=2.0 if part == 'total' else 1.2)
-    ax.set_ylabel(rf'$\tau_{joint + 1}$ [N·m]')
-    ax.legend(loc='best', fontsize=8)
+    ax.set_ylabel(rf'$\tau_{{{joint + 1}}}$ [N·m]')
+    if legend:
+        ax.legend(loc='best', fontsize=8)
 
 
 def torque_vs_time(run: RunData, joint: int, figure_number=None) -> Figure:
@@ -295,8 +322,68 @@ def motion_vs_time(run: RunData, joint: int, quantity: str, figure_number=None) 
     return fig
 
 
+def _panel_figure(run: RunData, what: str):
+    """Return a figure with one panel (axes) per joint of ``run``, and the panels."""
+    n = len(run.joint_names)
+    ncols = 1 if n <= 3 else 2
+    nrows = math.ceil(n / ncols)
+    height = PANEL_SIZE[1] * nrows + 0.8
+    fig = Figure(figsize=(PANEL_SIZE[0] * ncols, height), dpi=DPI)
+    # Fixed margins (constrained layout would double the drawing time of 6 panels).
+    fig.subplots_adjust(left=0.09 / ncols + 0.03, right=0.98, bottom=0.5 / height,
+                        top=1.0 - 0.75 / height, wspace=0.25, hspace=0.55)
+    axes = [fig.add_subplot(nrows, ncols, k + 1) for k in range(n)]
+    partial = ' - PARTIAL bag (recording cut short)' if run.partial else ''
+    fig.suptitle(f'{_case_text(run)}: {what}{partial}\n{run_robot_text(run)}', fontsize=9)
+    for k, ax in enumerate(axes):
+        ax.set_title(f'joint {k + 1}: {run.joint_names[k]}', fontsize=8)
+        ax.grid(True, alpha=0.3)
+    return fig, axes
+
+
+def torque_panels(run: RunData, against: str = 'time') -> Figure:
+    """
+    Return the torque parts (ACC ... TOTAL) of every joint, one panel per joint.
+
+    ``against`` is ``'time'`` or ``'angle'`` (the moving joint's angle [deg]).
+    """
+    if against not in ('time', 'angle'):
+        raise ValueError(f"against must be 'time' or 'angle', got {against!r}")
+    moving = run.moving_joint
+    if against == 'time':
+        fig, axes = _panel_figure(run, 'joint torques vs t')
+        x, xlabel = run.torque_t, 't [s]'
+    else:
+        fig, axes = _panel_figure(run, f'joint torques vs theta{moving + 1}')
+        x = np.degrees(run.torque_angles(moving))
+        xlabel = rf'$\theta_{{{moving + 1}}}$ [deg]'
+    for joint, ax in enumerate(axes):
+        _torque_lines(ax, x, run, joint, legend=joint == 0)
+        ax.set_xlabel(xlabel)
+    return fig
+
+
+def motion_panels(run: RunData, quantity: str) -> Figure:
+    """Return every joint's angle, velocity or acceleration (degrees) vs time, a panel each."""
+    if quantity not in _MOTION:
+        raise ValueError(f'quantity must be one of {", ".join(_MOTION)}, got {quantity!r}')
+    short, label, what = _MOTION[quantity]
+    values = {'position': run.q, 'velocity': run.qd, 'acceleration': run.qdd}[quantity]
+    fig, axes = _panel_figure(run, f'{what}s vs t')
+    for joint, ax in enumerate(axes):
+        ax.plot(run.t, np.degrees(values[:, joint]), color='tab:blue',
+                label=f'{short}{joint + 1}')
+        ax.set_xlabel('t [s]')
+        ax.set_ylabel(label.format(j=joint + 1))
+    return fig
+
+
 class FigureSpec(NamedTuple):
-    """One figure of a run: file name, kind ('angle', 'time' or a motion quantity), joint."""
+    """
+    One figure of a run: file name, kind ('angle', 'time' or a motion quantity), joint.
+
+    ``joint`` None: one panel per joint (a bag of other than two joints).
+    """
 
     filename: str
     kind: str
@@ -305,9 +392,21 @@ class FigureSpec(NamedTuple):
 
 
 def figure_plan(run: RunData) -> list:
-    """Return the :class:`FigureSpec` of every figure of ``run``, paper figures first."""
+    """
+    Return the :class:`FigureSpec` of every figure of ``run``, paper figures first.
+
+    Two joints: one figure per joint and quantity.  Other joint counts: one figure per
+    quantity, one panel per joint (``joint`` None).
+    """
     numbers = PAPER_FIGURES.get(run.case, {})
     moving = run.moving_joint
+    if len(run.joint_names) != PAPER_JOINTS:
+        prefix = f'run-{run.case}_' if run.case in PAPER_CASES else f'{run.name}_'
+        stems = {'angle': f'tau_vs_theta{moving + 1}', 'time': 'tau_vs_t',
+                 'position': 'theta_vs_t', 'velocity': 'qd_vs_t', 'acceleration': 'qdd_vs_t'}
+        return [FigureSpec(prefix + stem + '.png', kind, None, None)
+                for kind, stem in stems.items()
+                if run.torques or kind not in ('angle', 'time')]
     specs = []
     for joint in range(2):
         stems = {'angle': f'tau{joint + 1}_vs_theta{moving + 1}',
@@ -332,6 +431,10 @@ def figure_plan(run: RunData) -> list:
 
 def draw(run: RunData, spec: FigureSpec) -> Figure:
     """Return the figure ``spec`` of ``run``."""
+    if spec.joint is None:
+        if spec.kind in ('angle', 'time'):
+            return torque_panels(run, spec.kind)
+        return motion_panels(run, spec.kind)
     if spec.kind == 'angle':
         return torque_vs_angle(run, spec.joint, figure_number=spec.paper_figure)
     if spec.kind == 'time':

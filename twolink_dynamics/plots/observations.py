@@ -6,6 +6,10 @@ returns an :class:`Observation`: the figure it cites, the paper's statement in s
 quantity computed from the bags, the criterion and ``PASS`` / ``FAIL`` (``SKIP`` when a bag
 it needs is missing).  Thresholds are stated in each criterion; "near zero" and "almost all"
 are read as 1 % and 5 % of the relevant peak, "much larger" as at least 10 times.
+
+Only the paper's cases are checked (:func:`paper_runs`): a bag of a paper case, of two
+joints, computed for the paper arm.  A URDF arm's bag (even the paper arm's URDF) or a bag of
+another motion is not: the checks read the paper arm's parameters and the paper's motions.
 """
 
 import math
@@ -15,7 +19,7 @@ import numpy as np
 
 from ..model.paper_cases import PAPER_AVERAGE_SPEED_DEG, PAPER_CASES, PAPER_PEAK_SPEED_DEG
 
-__all__ = ['Observation', 'check_observations']
+__all__ = ['Observation', 'check_observations', 'paper_runs']
 
 PASS, FAIL, SKIP = 'PASS', 'FAIL', 'SKIP'
 
@@ -28,6 +32,17 @@ class Observation(NamedTuple):
     quantity: str
     criterion: str
     result: str
+
+
+def paper_runs(runs) -> dict:
+    """Return case -> run of the runs the paper's checks apply to (the first run of a case)."""
+    by_case = {}
+    for run in runs:
+        robot = getattr(run, 'robot', None)
+        if (run.case in PAPER_CASES and run.case not in by_case and len(run.joint_names) == 2
+                and (robot is None or robot.model != 'urdf')):
+            by_case[run.case] = run
+    return by_case
 
 
 def _peak(values):

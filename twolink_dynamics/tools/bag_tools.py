@@ -4,19 +4,26 @@ Command line tools for the package's rosbag2 bags (no ROS needed).
 ``bag_tools info BAG`` describes a bag (and says ``bag is PARTIAL: <why>`` for a recording that
 was cut short), ``bag_tools repair BAG`` makes an interrupted
 recording readable again, and ``bag_tools compare BAG_A BAG_B [--topics T ...]
-[--tolerance X] [--align auto|stamp|relative] [--allow-unmatched]`` compares the joint data
-of two bags.  Exit status: 0 success / within tolerance, 1 tolerance exceeded, 2 usage or
-bag error (one line on stderr, no traceback).
+[--tolerance X] [--align auto|stamp|relative] [--allow-unmatched] [--allow-different-robots]``
+compares the joint data of two bags, of any number of joints (paired by joint name).
+
+``compare`` first reads which robot each bag was computed for (``custom_data``, see
+``twolink_dynamics/plots/robot_identity.py``: a URDF's sha256, or the paper arm's parameters
+for a bag without one, as the reference bags) and refuses bags of two different robots with
+one line naming both, unless ``--allow-different-robots``; a bag that names no robot is
+compared with any.  Exit status: 0 success / within tolerance, 1 tolerance exceeded, 2 usage
+or bag error, or different robots (one line on stderr, no traceback).
 """
 
 import argparse
 import sys
 
 from twolink_dynamics.bag import (
-    bag_summary, BagError, compare_bags, exceeds, format_comparison, repair_bag,
+    bag_summary, BagError, BagReader, compare_bags, exceeds, format_comparison, repair_bag,
 )
 from twolink_dynamics.bag.compare import ALIGNMENTS, DEFAULT_TOLERANCE
 from twolink_dynamics.bag.completeness import completeness, partial_line
+from twolink_dynamics.plots.robot_identity import bag_robot, different_robots_line, same_robot
 
 PROG = 'bag_tools'
 
@@ -74,7 +81,32 @@ def _parser():
                               'if the bags share any stamp, else relative (auto, default)')
     compare.add_argument('--allow-unmatched', action='store_true',
                          help='do not fail on messages whose stamp is in only one bag')
+    compare.add_argument('--allow-different-robots', action='store_true',
+                         help='compare bags computed for different robots (URDF sha256 or '
+                              'paper-arm parameters differ) instead of refusing')
     return parser
+
+
+def robot_lines(path_a, path_b, allow_different=False) -> list:
+    """
+    Return the lines naming the robots of two bags; raise BagError if they differ.
+
+    With ``allow_different`` bags of different robots are accepted (the lines say so).
+    """
+    robots = []
+    for path in (path_a, path_b):
+        with BagReader(path) as reader:
+            robots.append(bag_robot(reader.custom_data))
+    robot_a, robot_b = robots
+    if same_robot(robot_a, robot_b):
+        if robot_a.known and robot_b.known:
+            return [f'robot: {robot_a.text}'] + (
+                [] if robot_a.text == robot_b.text else [f'robot of B: {robot_b.text}'])
+        return [f'robot of A: {robot_a.text}', f'robot of B: {robot_b.text}']
+    if not allow_different:
+        raise BagError(different_robots_line(path_a, robot_a, path_b, robot_b))
+    return [f'robot of A: {robot_a.text}', f'robot of B: {robot_b.text}',
+            'different robots: compared because of --allow-different-robots']
 
 
 def main(argv=None):
@@ -93,7 +125,9 @@ def main(argv=None):
             return 0
         if not args.tolerance >= 0:
             raise BagError(f'invalid --tolerance {args.tolerance!r}: must be >= 0')
+        robots = robot_lines(args.bag_a, args.bag_b, args.allow_different_robots)
         result = compare_bags(args.bag_a, args.bag_b, args.topics, args.tolerance, args.align)
+        print('\n'.join(robots))
         print(format_comparison(result, allow_unmatched=args.allow_unmatched))
         return 1 if exceeds(result, allow_unmatched=args.allow_unmatched) else 0
     except BagError as exc:

@@ -5,10 +5,11 @@ Draw the paper's figures from bags (no ROS needed).
 against time and against the moving joint's angle, and each joint's angle, velocity and
 acceleration against time, as PNG files.  One bag: the files go into DIR; a folder of bags:
 into DIR/<bag name>/.  Files of a figure the paper has carry its number
-(``fig22_tau1_vs_theta1.png``).  A bag without the setpoints or one of the five torque
-topics draws nothing: exit 2 and one line naming what is missing.  A bag whose recording was
-cut short is drawn, with one line ``<bag>: bag is PARTIAL: <why>`` on stderr.  Exit status:
-0 done, 2 usage or bag error (one line).
+(``fig22_tau1_vs_theta1.png``).  A bag of n joints other than two (a URDF arm) gets five
+figures, one per quantity, with one panel per joint.  A bag without the setpoints or one
+of the five torque topics draws nothing: exit 2 and one line naming what is missing.  A bag
+whose recording was cut short is drawn, with one line ``<bag>: bag is PARTIAL: <why>`` on
+stderr.  Exit status: 0 done, 2 usage or bag error (one line).
 """
 
 import os
