@@ -44,18 +44,11 @@ class BagPlayer(Node):
 
     def __init__(self):
         super().__init__(self.NODE_NAME)
-        parameters = declare_parameters(self)
-        path = parameters['bag']
-        self.rate = parameters['rate']
-        self.loop = parameters['loop']
-        self.start_offset = parameters['start_offset']
-        wanted = parameters['topics']
-        self.publish_clock = parameters['clock']
-        self.wait_for_subscribers = parameters['wait_for_subscribers']
-        self.subscriber_timeout = parameters['subscriber_timeout']
-        self.executor_kind = parameters['executor']
+        self.params = declare_parameters(self)
+        self.executor_kind = self.params.executor
+        wanted = self.params.topics
         try:
-            self.reader = BagReader(path)
+            self.reader = BagReader(self.params.bag)
         except BagError as exc:
             raise ParameterError(f"parameter 'bag': {exc}") from None
         wanted = [t for t in wanted if t]
@@ -79,19 +72,20 @@ class BagPlayer(Node):
             self.publishers_by_topic[topic] = self.create_publisher(
                 msg_class, topic, recorded_qos(info.offered_qos_profiles))
         self.clock_publisher = (self.create_publisher(Clock, '/clock', 10)
-                                if self.publish_clock else None)
+                                if self.params.clock else None)
         self.published = dict.fromkeys(chosen, 0)
         self.done = Future()
         self.exit_code = 0
         self._wait_start = time.monotonic()
         self.timer = self.create_timer(0.01, self.wait_then_play)
-        self.get_logger().info(f'playing {chosen} from {path} at rate {self.rate}')
+        self.get_logger().info(
+            f'playing {chosen} from {self.params.bag} at rate {self.params.rate}')
 
     def wait_then_play(self):
-        ready = all(p.get_subscription_count() >= self.wait_for_subscribers
+        ready = all(p.get_subscription_count() >= self.params.wait_for_subscribers
                     for p in self.publishers_by_topic.values())
         if not ready:
-            if time.monotonic() - self._wait_start > self.subscriber_timeout:
+            if time.monotonic() - self._wait_start > self.params.subscriber_timeout:
                 self.get_logger().error('timed out waiting for subscribers')
                 self.exit_code = 1
                 self.done.set_result(False)
@@ -100,7 +94,7 @@ class BagPlayer(Node):
         try:
             while True:
                 self.play_once()
-                if not self.loop:
+                if not self.params.loop:
                     break
         except BagError as exc:
             self.get_logger().error(f'playback stopped: {exc}')
@@ -112,13 +106,13 @@ class BagPlayer(Node):
 
     def play_once(self):
         """Publish every chosen message once, sleeping to the recorded timing."""
-        first_ns = self.reader.start_ns + int(self.start_offset * 1e9)
+        first_ns = self.reader.start_ns + int(self.params.start_offset * 1e9)
         started = time.monotonic()
         for topic, _type, stamp_ns, raw in self.reader.raw_messages(
                 list(self.publishers_by_topic)):
             if stamp_ns < first_ns:
                 continue
-            due = started + (stamp_ns - first_ns) * 1e-9 / self.rate
+            due = started + (stamp_ns - first_ns) * 1e-9 / self.params.rate
             delay = due - time.monotonic()
             if delay > 0:
                 time.sleep(delay)

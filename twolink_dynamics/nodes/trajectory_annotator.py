@@ -70,26 +70,20 @@ class TrajectoryAnnotator(Node):
 
     def __init__(self):
         super().__init__(self.NODE_NAME)
-        parameters = declare_parameters(self)
+        self.params = declare_parameters(self)
         self.robot = RobotModelSource(self)
-        self.input_topic = parameters['input_topic']
-        self.output_topic = parameters['output_topic']
-        self.resample_period = parameters['resample_period']
-        if 0.0 < self.resample_period < MIN_RESAMPLE_PERIOD:
+        self.executor_kind = self.params.executor
+        if 0.0 < self.params.resample_period < MIN_RESAMPLE_PERIOD:
             raise ParameterError(f"parameter 'resample_period' must be 0 or at least "
-                                 f'{MIN_RESAMPLE_PERIOD} s, got {self.resample_period}')
-        max_error = parameters['max_effort_error']
-        self.max_effort_error = max_error if max_error > 0.0 else math.inf
-        period = parameters['diagnostics_period']
-        log_period = parameters['error_log_period']
-        self.executor_kind = parameters['executor']
+                                 f'{MIN_RESAMPLE_PERIOD} s, got {self.params.resample_period}')
+        self.max_effort_error = self.params.max_effort_error or math.inf
 
         self.model = None
-        self.errors = ThrottledLog(self.get_logger(), log_period)
+        self.errors = ThrottledLog(self.get_logger(), self.params.error_log_period)
         self.accepted = 0
         self.rejected = dict.fromkeys(REASONS + ('no_output_subscriber',), 0)
         self.last = {}
-        self.output_publisher = self.create_publisher(JointTrajectory, self.output_topic,
+        self.output_publisher = self.create_publisher(JointTrajectory, self.params.output_topic,
                                                       TRAJECTORY_QOS)
         self.part_publishers = {
             part: self.create_publisher(JointTrajectory, f'~/{part}', TRAJECTORY_QOS)
@@ -97,16 +91,17 @@ class TrajectoryAnnotator(Node):
         self.diagnostics_publisher = self.create_publisher(
             DiagnosticArray, '/diagnostics', DIAGNOSTICS_QOS)
         self.subscription = None
-        self.diagnostics_timer = self.create_timer(period, self.publish_diagnostics)
+        self.diagnostics_timer = self.create_timer(self.params.diagnostics_period,
+                                                   self.publish_diagnostics)
         self.robot.start(self.use_model)
 
     def use_model(self, model):
         """Annotate with ``model`` from now on and open the input."""
         self.model = model
         self.subscription = self.create_subscription(
-            JointTrajectory, self.input_topic, self.on_trajectory, TRAJECTORY_QOS)
-        resampling = (f'resampled every {self.resample_period:g} s' if self.resample_period
-                      else 'on their own points')
+            JointTrajectory, self.params.input_topic, self.on_trajectory, TRAJECTORY_QOS)
+        period = self.params.resample_period
+        resampling = f'resampled every {period:g} s' if period else 'on their own points'
         self.get_logger().info(
             f'annotating trajectories of joints {list(model.joint_names)} from '
             f'{self.subscription.topic_name} ({resampling}) to '
@@ -122,7 +117,7 @@ class TrajectoryAnnotator(Node):
                 msg.joint_names, [stamp_to_ns(p.time_from_start) for p in points],
                 [p.positions for p in points], [p.velocities for p in points],
                 [p.accelerations for p in points], self.model.joint_names)
-            annotation = annotate(arrays, self.model, self.resample_period,
+            annotation = annotate(arrays, self.model, self.params.resample_period,
                                   self.max_effort_error)
         except TrajectoryRejected as exc:
             self.reject(exc.reason, msg, str(exc))

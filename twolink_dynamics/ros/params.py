@@ -97,14 +97,24 @@ def declare_spec(node, spec: ParameterSpec, read_only: bool = True):
     return value
 
 
-def declare_parameters(node, writable=()) -> dict:
+class ParameterValues(dict):
+    """The declared values by name, also as attributes (``params.rate``), as gpl's Params."""
+
+    def __getattr__(self, name):
+        try:
+            return self[name]
+        except KeyError:
+            raise AttributeError(name) from None
+
+
+def declare_parameters(node, writable=()) -> ParameterValues:
     """
-    Declare every parameter of ``parameters/<node.NODE_NAME>.yaml``; return name -> value.
+    Declare every parameter of ``parameters/<node.NODE_NAME>.yaml``; return their values.
 
     Parameters are read-only (set at start-up) except those named in ``writable``.
     """
-    return {name: declare_spec(node, spec, read_only=name not in writable)
-            for name, spec in node_schema(node.NODE_NAME).items()}
+    return ParameterValues((name, declare_spec(node, spec, read_only=name not in writable))
+                           for name, spec in node_schema(node.NODE_NAME).items())
 
 
 def declare_group(node, group: str) -> dict:

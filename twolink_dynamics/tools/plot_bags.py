@@ -15,7 +15,7 @@ stderr.  Exit status: 0 done, 2 usage or bag error (one line).
 import os
 import sys
 
-from .cli import OneLineErrorParser
+from .cli import add_dpi_option, checked_dpi, exit_status, OneLineErrorParser
 from ..bag.typestore import BagError
 from ..plots.figures import DPI, load_figure_runs, save_figures
 
@@ -52,16 +52,11 @@ def main(argv=None):
     parser = OneLineErrorParser(prog=PROG, description=__doc__.split('\n\n')[0])
     parser.add_argument('path', metavar='BAG_OR_FOLDER')
     parser.add_argument('--output', required=True, metavar='DIR', help='folder for the PNGs')
-    parser.add_argument('--dpi', type=int, default=DPI, help=f'resolution (default {DPI})')
+    add_dpi_option(parser, DPI)
     args = parser.parse_args(argv)
-    if args.dpi <= 0:
-        parser.error('--dpi must be > 0')
-    try:
-        plot_bags(args.path, args.output, dpi=args.dpi)
-    except (BagError, OSError) as exc:
-        sys.stderr.write(f'{PROG}: {exc}\n')
-        return 2
-    return 0
+    dpi = checked_dpi(parser, args)
+    return exit_status(PROG, lambda: plot_bags(args.path, args.output, dpi=dpi),
+                       (BagError, OSError))
 
 
 if __name__ == '__main__':

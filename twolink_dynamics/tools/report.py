@@ -19,7 +19,7 @@ import sys
 
 import numpy as np
 
-from .cli import OneLineErrorParser
+from .cli import add_dpi_option, checked_dpi, exit_status, OneLineErrorParser
 from ..bag.typestore import BagError
 from ..model.paper_cases import PAPER_CASES
 from ..model.torque_split import PART_LABELS, PARTS
@@ -167,16 +167,11 @@ def main(argv=None):
     parser.add_argument('--output', required=True, metavar='FILE.md')
     parser.add_argument('--figures', metavar='DIR',
                         help='folder for the PNGs (default: FILE_figures beside FILE.md)')
-    parser.add_argument('--dpi', type=int, default=DPI, help=f'resolution (default {DPI})')
+    add_dpi_option(parser, DPI)
     args = parser.parse_args(argv)
-    if args.dpi <= 0:
-        parser.error('--dpi must be > 0')
-    try:
-        write_report(args.folder, args.output, args.figures, dpi=args.dpi)
-    except (BagError, OSError) as exc:
-        sys.stderr.write(f'{PROG}: {exc}\n')
-        return 2
-    return 0
+    dpi = checked_dpi(parser, args)
+    return exit_status(PROG, lambda: write_report(args.folder, args.output, args.figures,
+                                                  dpi=dpi), (BagError, OSError))
 
 
 if __name__ == '__main__':
