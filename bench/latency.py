@@ -7,11 +7,12 @@ from bench.peers import finish, read_result
 import numpy as np
 
 from twolink_dynamics.config_paths import config_dir
-from twolink_dynamics.ros.processes import isolated_env, ProcessGroup
+from twolink_dynamics.ros.graph import NodeGraph
 
+#: The node under test: its module, and whether it gets the paper arm's params file.
 TARGETS = {
-    'relay': ('bench.relay_node', []),
-    'dynamics_node': ('twolink_dynamics.nodes.dynamics_node', ['--params-file', None]),
+    'relay': ('bench.relay_node', False),
+    'dynamics_node': ('twolink_dynamics.nodes.dynamics_node', True),
 }
 
 
@@ -44,20 +45,17 @@ def run_one(target, executor, duration, rate, domain_id, work_dir):
     go_file = os.path.join(run_dir, 'go')
     sender_out = os.path.join(run_dir, 'sender.json')
     receiver_out = os.path.join(run_dir, 'receiver.npz')
-    module, extra = TARGETS[target]
-    extra = [os.path.join(config_dir(), 'paper_robot.yaml') if a is None else a
-             for a in extra]
+    module, with_robot = TARGETS[target]
+    robot = [os.path.join(config_dir(), 'paper_robot.yaml')] if with_robot else []
     result = {'target': target, 'executor': executor, 'expected': count}
-    with ProcessGroup(env=isolated_env(domain_id), log_dir=run_dir) as group:
-        group.start(module, [*extra, '-p', f'executor:={executor}'], name=target)
-        receiver = group.start('bench.latency_peers', [
-            '-p', 'role:=receiver', '-p', f'count:={count}', '-p', f'ready_file:={ready_file}',
-            '-p', f'out_file:={receiver_out}', '-p', f'timeout:={duration + 90.0}'],
-            name='receiver')
-        sender = group.start('bench.latency_peers', [
-            '-p', 'role:=sender', '-p', f'count:={count}', '-p', f'rate:={float(rate)}',
-            '-p', f'go_file:={go_file}', '-p', f'out_file:={sender_out}',
-            '-p', 'timeout:=60.0'], name='sender')
+    with NodeGraph(domain_id, run_dir) as group:
+        group.start(target, {'executor': executor}, robot, module=module)
+        receiver = group.start('receiver', {
+            'role': 'receiver', 'count': count, 'ready_file': ready_file,
+            'out_file': receiver_out, 'timeout': duration + 90.0}, module='bench.latency_peers')
+        sender = group.start('sender', {
+            'role': 'sender', 'count': count, 'rate': float(rate), 'go_file': go_file,
+            'out_file': sender_out, 'timeout': 60.0}, module='bench.latency_peers')
         result['ready'] = wait_file(ready_file, 30.0)
         time.sleep(1.0)                         # let discovery of every endpoint settle
         with open(go_file, 'w') as stream:

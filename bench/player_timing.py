@@ -9,7 +9,7 @@ from sensor_msgs.msg import JointState
 
 from bench.peers import finish
 from twolink_dynamics.bag.writer import BagWriter
-from twolink_dynamics.ros.processes import isolated_env, ProcessGroup
+from twolink_dynamics.ros.graph import NodeGraph
 
 TOPIC = '/feedforward_effort'
 
@@ -36,9 +36,9 @@ def make_bag(path, duration, seed=4):
 def _receive(group, run_dir, count, timeout):
     ready = os.path.join(run_dir, 'ready')
     out = os.path.join(run_dir, 'receiver.npz')
-    receiver = group.start('bench.latency_peers', [
-        '-p', 'role:=receiver', '-p', f'count:={count}', '-p', f'ready_file:={ready}',
-        '-p', f'out_file:={out}', '-p', f'timeout:={timeout}'], name='receiver')
+    receiver = group.start('receiver', {
+        'role': 'receiver', 'count': count, 'ready_file': ready, 'out_file': out,
+        'timeout': float(timeout)}, module='bench.latency_peers')
     return receiver, ready, out
 
 
@@ -67,21 +67,21 @@ def run(duration, work_dir, domain_base=220, log=print):
         log(f'  player timing: {kind}, {duration:.0f} s')
         run_dir = os.path.join(work_dir, f'player-{kind}')
         os.makedirs(run_dir, exist_ok=True)
-        with ProcessGroup(env=isolated_env(domain), log_dir=run_dir) as group:
+        with NodeGraph(domain, run_dir) as group:
             receiver, ready, out = _receive(group, run_dir, len(offsets), duration + 90.0)
             deadline = time.monotonic() + 30.0
             while not os.path.exists(ready) and time.monotonic() < deadline:
                 time.sleep(0.02)
             # receiver readiness first, so the player's wait_for_subscribers sees it
             if kind == 'bag_player':
-                source = group.start('twolink_dynamics.nodes.bag_player', [
-                    '-p', f'bag:={bag}', '-p', 'wait_for_subscribers:=1'], name='player')
+                source = group.start('bag_player', {'bag': bag, 'wait_for_subscribers': 1},
+                                     name='player')
             else:
                 go = os.path.join(run_dir, 'go')
-                source = group.start('bench.latency_peers', [
-                    '-p', 'role:=sender', '-p', f'count:={len(offsets)}',
-                    '-p', f'schedule_file:={schedule}', '-p', f'go_file:={go}',
-                    '-p', 'timeout:=60.0', '-r', f'joint_setpoints:={TOPIC}'], name='sender')
+                source = group.start('sender', {
+                    'role': 'sender', 'count': len(offsets), 'schedule_file': schedule,
+                    'go_file': go, 'timeout': 60.0}, remaps={'joint_setpoints': TOPIC},
+                    module='bench.latency_peers')
                 open(go, 'w').close()
             finish(source, duration + 60.0, then=receiver)
             group.stop_all()

@@ -5,7 +5,7 @@ import time
 
 from bench.peers import finish, read_result
 from twolink_dynamics.bag.reader import BagReader
-from twolink_dynamics.ros.processes import isolated_env, ProcessGroup
+from twolink_dynamics.ros.graph import NodeGraph
 
 TOPICS = ['/bench/t0', '/bench/t1', '/bench/t2', '/bench/t3']
 
@@ -17,16 +17,13 @@ def run_one(rate, duration, domain_id, work_dir, tag):
     bag = os.path.join(run_dir, 'bag')
     out = os.path.join(run_dir, 'publisher.json')
     count = int(round(rate * duration))
-    topics = '[' + ', '.join(TOPICS) + ']'
     result = {'rate': rate, 'duration_s': duration, 'expected': count}
-    with ProcessGroup(env=isolated_env(domain_id), log_dir=run_dir) as group:
-        recorder = group.start('twolink_dynamics.nodes.bag_recorder', [
-            '-p', f'output:={bag}', '-p', f'topics:={topics}', '-p', 'overwrite:=true'],
-            name='recorder')
-        publisher = group.start('bench.rate_peers', [
-            '-p', 'role:=publisher', '-p', f'topics:={topics}', '-p', f'rate:={float(rate)}',
-            '-p', f'count:={count}', '-p', f'out_file:={out}', '-p', 'timeout:=60.0'],
-            name='publisher')
+    with NodeGraph(domain_id, run_dir) as group:
+        recorder = group.start('bag_recorder', {
+            'output': bag, 'topics': TOPICS, 'overwrite': True}, name='recorder')
+        publisher = group.start('publisher', {
+            'role': 'publisher', 'topics': TOPICS, 'rate': float(rate), 'count': count,
+            'out_file': out, 'timeout': 60.0}, module='bench.rate_peers')
         finish(publisher, duration * 3 + 90.0)
         time.sleep(0.5)
         result['recorder_exit'] = recorder.stop(timeout=30.0)

@@ -1,37 +1,31 @@
-"""Test helper: nodes in separate processes plus an in-test rclpy context on one domain."""
+"""Test helper: nodes in separate processes plus in-test rclpy nodes on one domain."""
 
-import rclpy
-from rclpy.executors import SingleThreadedExecutor
-
-from twolink_dynamics.ros.processes import isolated_env, ProcessGroup, wait_until
+from twolink_dynamics.ros.graph import NodeGraph
 
 
-class RosGraph:
-    """An isolated graph: ``start`` node processes, ``add`` in-test nodes, ``spin_until``."""
+class RosGraph(NodeGraph):
+    """
+    An isolated graph: ``start`` node processes, ``add`` in-test nodes, ``spin_until``.
 
-    def __init__(self, domain_id, log_dir):
-        self.domain_id = domain_id
-        self.env = isolated_env(domain_id)
-        self.group = ProcessGroup(self.env, log_dir)
-        self.context = rclpy.Context()
-        rclpy.init(context=self.context, domain_id=domain_id)
-        self.executor = SingleThreadedExecutor(context=self.context)
-        self.nodes = []
+    :class:`NodeGraph` whose ``start`` also takes raw ``--ros-args`` tokens positionally
+    (``start('dynamics_node', '-p', 'm1:=abc')``), for tests of what a node refuses.
+    """
 
-    def start(self, module, *ros_args):
-        """Start ``twolink_dynamics.nodes.<module>`` as a process with ``ros_args``."""
-        return self.group.start(f'twolink_dynamics.nodes.{module}', list(ros_args))
+    def start(self, node, *args, **kwargs):
+        """
+        Start ``twolink_dynamics.nodes.<node>``; see :meth:`NodeGraph.start`.
 
-    def add(self, node_factory, *args, **kwargs):
-        """Create an in-test node on this graph's context and spin it with the others."""
-        node = node_factory(*args, context=self.context, **kwargs)
-        self.nodes.append(node)
-        self.executor.add_node(node)
-        return node
+        Positional strings after ``node`` are raw ``--ros-args`` tokens; anything else is
+        :meth:`NodeGraph.start`'s own arguments (``parameters``, ``params_files``, ...).
+        """
+        if args and all(isinstance(a, str) for a in args):
+            kwargs['ros_args'] = [*kwargs.get('ros_args', ()), *args]
+            args = ()
+        return super().start(node, *args, **kwargs)
 
     def spin_until(self, predicate, timeout=20.0):
         """Spin the in-test nodes until ``predicate()`` holds; return whether it did."""
-        return wait_until(predicate, timeout, lambda t: self.executor.spin_once(t))
+        return super().spin_until(predicate, timeout)
 
     def assert_refuses(self, module, args, named):
         """Start a node with bad ``args``; it must exit 2 naming ``named``, no traceback."""
@@ -42,11 +36,5 @@ class RosGraph:
         assert 'Traceback' not in output
 
     def spin_for(self, seconds):
+        """Spin the in-test nodes for ``seconds``."""
         self.spin_until(lambda: False, seconds)
-
-    def close(self):
-        self.group.stop_all()
-        for node in self.nodes:
-            node.destroy_node()
-        self.executor.shutdown()
-        rclpy.shutdown(context=self.context)

@@ -18,9 +18,9 @@ import pytest
 from twolink_dynamics.config_paths import robot_file
 from twolink_dynamics.model.paper_cases import PAPER_CASES
 from twolink_dynamics.model.robot_params import load_robot_params
-from twolink_dynamics.tools.closed_loop_study import (closed_loop, main, open_loop,
-                                                      parse_args, study_options,
-                                                      urdf_study, urdf_table)
+from twolink_dynamics.sim.closed_loop import (closed_loop, open_loop, study_options,
+                                              urdf_study, urdf_table)
+from twolink_dynamics.tools.closed_loop_study import main, parse_args
 from urdf_references import ROBOTS_DIR
 
 ROBOT = load_robot_params(robot_file())

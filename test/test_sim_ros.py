@@ -23,23 +23,13 @@ from twolink_dynamics.model.robot_params import load_robot_params
 from twolink_dynamics.nodes.effort_controller import FEEDFORWARD_USED_TOPIC
 from twolink_dynamics.ros.collector import Collector
 from twolink_dynamics.ros.qos import STREAM_QOS
-from twolink_dynamics.tools.closed_loop_study import (paper_graph_arm, start_sim_graph,
-                                                      start_trajectory, urdf_graph_arm,
-                                                      urdf_study)
+from twolink_dynamics.sim.closed_loop import urdf_study
+from twolink_dynamics.tools.closed_loop_ros import (paper_graph_arm, start_sim_graph,
+                                                    start_trajectory, urdf_graph_arm)
 from urdf_references import robot_path
 
 CASE = 'fig36'
 UR5 = robot_path('ur_description/urdf/ur5_robot.urdf')
-
-
-class Group:
-    """ProcessGroup-like adapter that starts modules through the test graph."""
-
-    def __init__(self, graph):
-        self.graph = graph
-
-    def start(self, module, ros_args=(), name=None):
-        return self.graph.group.start(module, list(ros_args), name)
 
 
 @pytest.mark.ros
@@ -53,12 +43,11 @@ def test_closed_loop_tracks_holds_when_feedforward_stops_and_records(ros_graph, 
     keep_all = QoSProfile(history=HistoryPolicy.KEEP_ALL,
                           reliability=ReliabilityPolicy.RELIABLE)
     collector = ros_graph.add(Collector, topics, qos=keep_all)
-    group = Group(ros_graph)
     arm = paper_graph_arm(CASE, robot_path, params)
-    processes = start_sim_graph(group, arm, bag=bag)
+    processes = start_sim_graph(ros_graph, arm, bag=bag)
     assert ros_graph.spin_until(
         lambda: collector.publishers_matched(['/joint_states', FEEDFORWARD_USED_TOPIC]), 30.0)
-    trajectory = start_trajectory(group, arm, rate=100.0, subscribers=4)
+    trajectory = start_trajectory(ros_graph, arm, rate=100.0, subscribers=4)
     duration = PAPER_CASES[CASE].duration
 
     def sim_time():
@@ -150,11 +139,10 @@ def test_ur5_from_its_urdf_tracks_on_the_graph(ros_graph):
     collector = ros_graph.add(Collector, {'/joint_states': JointState,
                                           'joint_setpoints': JointState,
                                           FEEDFORWARD_USED_TOPIC: JointState}, qos=keep_all)
-    group = Group(ros_graph)
-    processes = start_sim_graph(group, arm)
+    processes = start_sim_graph(ros_graph, arm)
     assert ros_graph.spin_until(
         lambda: collector.publishers_matched(['/joint_states', FEEDFORWARD_USED_TOPIC]), 60.0)
-    trajectory = start_trajectory(group, arm, rate=100.0, subscribers=3)
+    trajectory = start_trajectory(ros_graph, arm, rate=100.0, subscribers=3)
 
     def alive():
         return all(p.poll() is None for p in list(processes.values()) + [trajectory])

@@ -2,7 +2,9 @@
 Starting the package's nodes as separate processes and always ending them.
 
 This stands in for ``ros2 launch``, which the PyPI ROS 2 wheels do not ship: each node runs
-as ``python -m twolink_dynamics.nodes.<node>`` with ordinary ``--ros-args``.
+as ``python -m twolink_dynamics.nodes.<node>`` with ordinary ``--ros-args``.  Tools and
+tests start graphs through :class:`twolink_dynamics.ros.graph.NodeGraph`, which builds those
+arguments from parameter dicts and runs its processes in a :class:`ProcessGroup`.
 
 Clean ends (docs/reliability.md): every child runs in its own session and process group
 (so a terminal's Ctrl-C reaches only the tool, which then stops its children in order), and

@@ -26,10 +26,7 @@ import time
 from typing import NamedTuple, Optional
 
 from rcl_interfaces.srv import SetParametersAtomically
-import rclpy
-from rclpy.executors import SingleThreadedExecutor
 from rclpy.parameter import Parameter
-from rclpy.signals import SignalHandlerOptions
 from std_srvs.srv import Trigger
 
 from ..config_paths import case_file, robot_file
@@ -40,19 +37,16 @@ from ..model.paper_cases import PAPER_CASES
 from ..model.robot_params import load_robot_params, RobotParamsError
 from ..model.torque_split import PART_LABELS, PARTS
 from ..nodes.trajectory_node import MOTION_PARAMETERS
+from ..ros.graph import default_domain_id, node_arguments, NodeGraph
 from ..ros.node_main import EXECUTORS
 from ..ros.parameter_sources import (
     ParameterSourceError, read_params_file, requested_parameters)
-from ..ros.processes import (
-    holding_signals, Interrupted, isolated_env, ProcessGroup, stop_on_signals, wait_until)
+from ..ros.processes import Interrupted, stop_on_signals
 from ..ros.stamps import stamp_to_ns
 
 # The bag, URDF and collector modules (numba, pinocchio, rosbags) are imported where they
 # are used, after the node processes have been started: they cost seconds.
 
-DYNAMICS = 'twolink_dynamics.nodes.dynamics_node'
-TRAJECTORY = 'twolink_dynamics.nodes.trajectory_node'
-RECORDER = 'twolink_dynamics.nodes.bag_recorder'
 #: Topics of which a run publishes exactly N + 1 samples (besides the feedforward parts).
 SETPOINT_TOPICS = ('joint_setpoints', 'joint_setpoint_trajectory')
 #: The node names of one graph; two of a name on the domain mean a second graph there.
@@ -90,13 +84,6 @@ class CaseSpec(NamedTuple):
     params_file: str
     duration: float
     bag: Optional[str]
-
-
-def default_domain_id():
-    """ROS_DOMAIN_ID if set, else one derived from the process id (an isolated graph)."""
-    if os.environ.get('ROS_DOMAIN_ID'):
-        return int(os.environ['ROS_DOMAIN_ID'])
-    return 100 + os.getpid() % 100
 
 
 def _recorder_subscribed(node, topics):
@@ -173,10 +160,8 @@ class CaseGraph:
         #: The bag the recorder writes now (None before it starts, or without bags).
         self.recording = None
         self.accepted = 0
-        self.context = None
-        self.group = None
+        self.graph = None
         self.collector = None
-        self.processes = {}
         self.recorder_parameters = {}
         self.feedforward_topics = list(PART_TOPICS.values())
         self.counted_topics = self.feedforward_topics + list(SETPOINT_TOPICS)
@@ -189,73 +174,71 @@ class CaseGraph:
         self.close()
         return False
 
-    def robot_args(self, spec):
-        """Return the robot's command-line arguments (as the nodes of ``spec`` take them)."""
-        if self.robot_description:
-            return ['-p', f'robot_description_file:={self.robot_description}',
-                    '--params-file', spec.params_file]
-        return ['--params-file', self.robot_path]
+    @property
+    def processes(self):
+        """Return the node processes by name (none before the first case)."""
+        return self.graph.processes if self.graph is not None else {}
 
-    def recorder_run_args(self, spec):
-        """Return the arguments whose values the recorder keeps in the bag's metadata."""
-        return [*self.robot_args(spec), '--params-file', spec.params_file,
-                '-p', f'rate:={self.rate}', '-p', f'input:={self.input_topic}']
+    def robot_sources(self, spec):
+        """Return (params files, parameters) that give ``spec``'s nodes the robot."""
+        if self.robot_description:
+            return [spec.params_file], {'robot_description_file': self.robot_description}
+        return [self.robot_path], {}
+
+    def recorder_run_sources(self, spec):
+        """Return (params files, parameters) whose values the recorder keeps in the bag."""
+        files, parameters = self.robot_sources(spec)
+        return ([*files, spec.params_file],
+                {**parameters, 'rate': self.rate, 'input': self.input_topic})
 
     def spin_until(self, predicate, seconds):
         """Spin the collector until ``predicate()`` holds or ``seconds`` pass."""
-        return wait_until(predicate, seconds, self.collector_executor.spin_once)
+        return self.graph.spin_until(predicate, seconds)
 
     def start(self):
         """Start the node processes and wait until the graph is up and its services answer."""
         first = self.specs[0]
         log_dir = self.log_dir or tempfile.mkdtemp(prefix='twolink_run_')
-        self.group = ProcessGroup(isolated_env(self.domain_id), log_dir)
-        spin_with = ['-p', f'executor:={self.executor}']
+        self.graph = graph = NodeGraph(self.domain_id, log_dir)
+        spin_with = {'executor': self.executor}
         listeners = 1 + self.record  # the collector, the recorder
-        dynamics_args = [*self.robot_args(first), '-p', f'input:={self.input_topic}',
-                         *spin_with]
+        robot_files, robot = self.robot_sources(first)
+        dynamics = {**robot, 'input': self.input_topic, **spin_with}
         # All three start at once (Python and DDS start-up cost seconds each): nothing is
         # published before the first ~/start_motion, which comes once all are matched.
         # dynamics_node opens its input once its writers have matched both listeners:
         # nothing it computes is then lost to a reader it does not know yet.
-        self.processes['dynamics_node'] = self.group.start(DYNAMICS, [
-            *dynamics_args, '-p', f'wait_for_subscribers:={listeners}',
-            '-p', f'wait_for_part_subscribers:={listeners}'])
+        graph.start('dynamics_node', {**dynamics, 'wait_for_subscribers': listeners,
+                                      'wait_for_part_subscribers': listeners}, robot_files)
         if self.record:
             expected = sample_count(first.duration, self.rate) + 1
             self.recording = first.bag
-            self.processes['bag_recorder'] = self.group.start(RECORDER, [
-                *self.recorder_run_args(first), '-p', f'output:={first.bag}',
-                '-p', f'storage:={self.storage}',
-                '-p', f'overwrite:={str(bool(self.overwrite)).lower()}',
-                '-p', f'expected_samples:={expected}', *spin_with])
-        requested = requested_parameters(['--ros-args', *dynamics_args], 'dynamics_node')
+            run_files, run = self.recorder_run_sources(first)
+            graph.start('bag_recorder', {
+                **run, 'output': first.bag, 'storage': self.storage,
+                'overwrite': bool(self.overwrite), 'expected_samples': expected, **spin_with},
+                run_files)
+        requested = requested_parameters(
+            ['--ros-args', *node_arguments(dynamics, robot_files)], 'dynamics_node')
         max_gap = requested.values['max_gap'].value if 'max_gap' in requested.values else 0.5
         period = (requested.values['diagnostics_period'].value
                   if 'diagnostics_period' in requested.values else 1.0)
         self.diagnostics_timeout = float(period) + 5.0
         on_states = self.input_topic == 'joint_states'
-        self.processes['trajectory_node'] = self.group.start(TRAJECTORY, [
-            '--params-file', first.params_file, '-p', f'rate:={self.rate}',
-            '-p', f'wait_for_subscribers:={listeners + on_states}',
-            '-p', f'wait_for_trajectory_subscribers:={listeners + (not on_states)}',
-            '-p', 'motion_service:=true',
+        graph.start('trajectory_node', {
+            'rate': self.rate, 'wait_for_subscribers': listeners + on_states,
+            'wait_for_trajectory_subscribers': listeners + (not on_states),
+            'motion_service': True,
             # Each case a stream of its own for dynamics_node (acceleration 0 at k = 0).
-            '-p', f'motion_gap:={float(max_gap) + 0.05!r}', *spin_with])
+            'motion_gap': float(max_gap) + 0.05, **spin_with}, [first.params_file])
 
         from ..nodes.bag_recorder import DEFAULT_TOPICS
         from ..ros.collector import Collector
         if self.record:
             self.recorder_parameters = self.run_parameters(first)
-        self.context = rclpy.Context()
-        # No rclpy signal handlers: SIGINT/SIGTERM must not shut the context down under us,
-        # the tool's own handlers (stop_on_signals) stop the nodes in order.
-        rclpy.init(context=self.context, domain_id=self.domain_id,
-                   signal_handler_options=SignalHandlerOptions.NO)
-        self.collector_executor = SingleThreadedExecutor(context=self.context)
-        self.collector = node = Collector(name=f'twolink_run_collector_{os.getpid()}',
-                                          context=self.context)
-        self.collector_executor.add_node(node)
+        # The graph's context has no rclpy signal handlers: the tool's own (stop_on_signals)
+        # stop the nodes in order.
+        self.collector = node = graph.add(Collector, name=f'twolink_run_collector_{os.getpid()}')
         self.clients = {
             'start_motion': node.create_client(Trigger, '/trajectory_node/start_motion'),
             'trajectory_node': node.create_client(
@@ -282,17 +265,9 @@ class CaseGraph:
 
     def close(self):
         """End every process and the collector (also on errors and signals)."""
-        with holding_signals():
-            try:
-                if self.group is not None:
-                    self.group.stop_all()
-            finally:
-                if self.collector is not None:
-                    self.collector.destroy_node()
-                if self.context is not None:
-                    self.collector_executor.shutdown()
-                    rclpy.shutdown(context=self.context)
-                self.group = self.collector = self.context = None
+        if self.graph is not None:
+            self.graph.close()
+        self.graph = self.collector = None
 
     # Checks ------------------------------------------------------------------------------
     def check_processes(self, case):
@@ -341,7 +316,8 @@ class CaseGraph:
     def run_parameters(self, spec):
         """Return the run parameters the recorder keeps for ``spec``'s bag (name -> value)."""
         from ..nodes.bag_recorder import OWN_PARAMETERS
-        requested = requested_parameters(['--ros-args', *self.recorder_run_args(spec)],
+        files, parameters = self.recorder_run_sources(spec)
+        requested = requested_parameters(['--ros-args', *node_arguments(parameters, files)],
                                          'bag_recorder')
         return {name: r.value for name, r in requested.values.items()
                 if name not in OWN_PARAMETERS and not name.startswith('qos_overrides')}
@@ -425,7 +401,7 @@ class CaseGraph:
         if following is None:
             self.check_diagnostics(case)
             if self.record:
-                codes = self.group.stop_all()
+                codes = self.graph.stop_all()
                 if codes.get('bag_recorder') != 0:
                     raise RunError(f'{case}: bag_recorder failed (exit '
                                    f'{codes.get("bag_recorder")}):\n'
