@@ -26,3 +26,20 @@ def ros_graph(domain_id, tmp_path):
         yield graph
     finally:
         graph.close()
+
+
+ROS_FOLDER = os.path.join(os.path.dirname(os.path.abspath(__file__)), 'ros')
+
+
+def pytest_collection_modifyitems(config, items):
+    """Mark every test in test/ros/ as ``ros``; a ``ros`` test anywhere else is an error."""
+    misplaced = []
+    for item in items:
+        in_ros_folder = str(item.path).startswith(ROS_FOLDER + os.sep)
+        if in_ros_folder:
+            item.add_marker(pytest.mark.ros)
+        elif item.get_closest_marker('ros') is not None:
+            misplaced.append(item.nodeid)
+    if misplaced:
+        raise pytest.UsageError('tests marked ros must live in test/ros/ (so that -m "not ros" '
+                                f'and the folders agree): {", ".join(misplaced)}')

@@ -9,7 +9,7 @@ from twolink_dynamics.model.robot_params import (
     dump_robot_params, load_robot_params, robot_params_from_mapping, RobotParams,
     RobotParamsError)
 
-PACKAGE_ROOT = Path(__file__).resolve().parents[1]
+PACKAGE_ROOT = Path(__file__).resolve().parents[2]
 PAPER_ROBOT = PACKAGE_ROOT / 'config' / 'paper_robot.yaml'
 NAMES = ('m1', 'm2', 'd1', 'a2', 'g', 'link1_axial_inertia')
 

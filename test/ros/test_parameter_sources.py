@@ -118,7 +118,8 @@ def test_tools_refuse_a_robot_file_with_an_unknown_key(tool, tmp_path, capsys):
     assert "unknown key(s) ['m_2']" in err and 'Traceback' not in err
 
 
-REFERENCE_BAG = os.path.join(os.path.dirname(os.path.dirname(os.path.abspath(__file__))),
+REPO_ROOT = os.path.abspath(os.path.join(os.path.dirname(__file__), '..', '..'))
+REFERENCE_BAG = os.path.join(REPO_ROOT,
                              'bags', 'fig22')
 NODE_CLASSES = {
     'trajectory_node': 'TrajectoryNode', 'dynamics_node': 'DynamicsNode',

@@ -5,7 +5,7 @@ import pathlib
 import sys
 import xml.etree.ElementTree as ElementTree
 
-ROOT = pathlib.Path(__file__).resolve().parent.parent
+ROOT = pathlib.Path(__file__).resolve().parents[2]
 
 #: Top-level module -> its rosdep key (the ROS packages are their own keys).
 ROSDEP_KEYS = {

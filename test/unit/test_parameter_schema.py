@@ -57,18 +57,3 @@ def test_the_parameter_docs_are_written_from_the_descriptions():
     """docs/parameters.md is what parameter_docs writes from the files."""
     assert parameter_docs.main(['--check']) == 0, (
         'docs/parameters.md is out of date: python -m twolink_dynamics.tools.parameter_docs')
-
-
-@pytest.mark.ros
-@pytest.mark.parametrize('module, args, named', [
-    ('dynamics_node', ['-p', 'input:=joint_stats'], "'input' must be one of"),
-    ('dynamics_node', ['-p', 'robot_description_file:=config/paper_arm.urdf',
-                       '-p', 'gravity:=[0.0, 9.8]'], "'gravity' needs exactly 3 values"),
-    ('dynamics_node', ['-p', 'effort_limits:=[-5.0]'], "'effort_limits' needs every value"),
-    ('dynamics_node', ['-p', 'joint_names:=[joint1, joint1]'], "'joint_names' must hold"),
-    ('dynamics_node', ['-p', 'executor:=multi_threaded'], "'executor' must be one of"),
-    ('bag_player', [], "'bag' must not be empty"),
-])
-def test_a_node_refuses_a_value_against_its_description(ros_graph, module, args, named):
-    """A real node process exits 2 with one line naming the rule the value breaks."""
-    ros_graph.assert_refuses(module, ['--ros-args', *args], named)

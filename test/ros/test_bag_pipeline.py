@@ -32,7 +32,8 @@ from twolink_dynamics.tools.run_case import run_case
 DATA_TOPICS = ['joint_setpoints', 'joint_setpoint_trajectory', 'feedforward_effort',
                'feedforward_effort/acc', 'feedforward_effort/cent', 'feedforward_effort/cor',
                'feedforward_effort/grv']
-REFERENCE_BAGS = os.path.join(os.path.dirname(os.path.dirname(os.path.abspath(__file__))),
+REPO_ROOT = os.path.abspath(os.path.join(os.path.dirname(__file__), '..', '..'))
+REFERENCE_BAGS = os.path.join(REPO_ROOT,
                               'bags')
 
 

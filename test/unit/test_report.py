@@ -10,7 +10,8 @@ from twolink_dynamics.plots.observations import check_observations
 from twolink_dynamics.tools.make_reference_bags import write_reference_report
 from twolink_dynamics.tools.report import main
 
-BAGS = os.path.join(os.path.dirname(os.path.dirname(os.path.abspath(__file__))), 'bags')
+REPO_ROOT = os.path.abspath(os.path.join(os.path.dirname(__file__), '..', '..'))
+BAGS = os.path.join(REPO_ROOT, 'bags')
 
 
 def _results(observations, figure):

@@ -15,7 +15,8 @@ from twolink_dynamics.model.urdf_model import UrdfChainModel
 from twolink_dynamics.tools.write_urdf import main as write_urdf_main, paper_arm_urdf
 from urdf_references import robot_path
 
-CONFIG = os.path.join(os.path.dirname(os.path.dirname(os.path.abspath(__file__))), 'config')
+REPO_ROOT = os.path.abspath(os.path.join(os.path.dirname(__file__), '..', '..'))
+CONFIG = os.path.join(REPO_ROOT, 'config')
 PAPER_URDF = os.path.join(CONFIG, 'paper_arm.urdf')
 PAPER_YAML = os.path.join(CONFIG, 'paper_robot.yaml')
 VARIANT = RobotParams(m1=2.0, m2=1.5, d1=0.7, a2=1.3, g=9.80665, link1_axial_inertia=0.3,

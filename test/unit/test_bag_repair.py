@@ -20,7 +20,7 @@ from twolink_dynamics.bag import (
 )
 import yaml
 
-REPO = Path(__file__).resolve().parents[1]
+REPO = Path(__file__).resolve().parents[2]
 JS = 'sensor_msgs/msg/JointState'
 DA = 'diagnostic_msgs/msg/DiagnosticArray'
 T0 = 1_700_000_000_000_000_000

@@ -18,7 +18,7 @@ from twolink_dynamics.ros.graph import (node_arguments, NodeGraph, parameter_arg
                                         ParameterValueError, render_value)
 from twolink_dynamics.ros.parameter_sources import requested_parameters, same_value, value_kind
 
-TEST_DIR = os.path.dirname(os.path.abspath(__file__))
+TEST_DIR = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 
 #: name -> (value given, value read back)
 VALUES = {

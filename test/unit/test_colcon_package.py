@@ -12,7 +12,8 @@ import sys
 
 import pytest
 
-ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+REPO_ROOT = os.path.abspath(os.path.join(os.path.dirname(__file__), '..', '..'))
+ROOT = REPO_ROOT
 PACKAGE_FILES = ['package.xml', 'setup.py', 'setup.cfg', 'pytest.ini', 'README.md',
                  'resource', 'twolink_dynamics', 'config', 'test']
 EXECUTABLES = ['trajectory_node', 'dynamics_node', 'bag_recorder', 'bag_player', 'run_case',

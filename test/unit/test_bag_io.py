@@ -615,5 +615,5 @@ def test_library_imports_no_ros(tmp_path):
             'bad = sorted(m for m in sys.modules if m.split(".")[0] in '
             '("rclpy", "rosidl_runtime_py", "sensor_msgs", "std_msgs"))\n'
             'assert not bad, bad\n')
-    env = dict(os.environ, PYTHONPATH=str(Path(__file__).resolve().parents[1]))
+    env = dict(os.environ, PYTHONPATH=str(Path(__file__).resolve().parents[2]))
     subprocess.run([sys.executable, '-c', code], check=True, env=env, cwd=tmp_path)

@@ -90,7 +90,8 @@ def test_study_prints_markdown_tables(capsys):
 
 
 # The 6-joint arm of docs/closed_loop_ur5.md -------------------------------------------------
-TABLE = os.path.join(os.path.dirname(os.path.dirname(os.path.abspath(__file__))), 'docs',
+REPO_ROOT = os.path.abspath(os.path.join(os.path.dirname(__file__), '..', '..'))
+TABLE = os.path.join(REPO_ROOT, 'docs',
                      'closed_loop_ur5.md')
 
 

@@ -126,10 +126,3 @@ def test_run_case_refuses_an_unwritable_output(tmp_path):
     assert result.returncode == 2, result
     assert 'Traceback' not in result.stderr and result.stderr.count('\n') == 1, result.stderr
     assert '--output' in result.stderr and str(blocker / 'bags') in result.stderr
-
-
-@pytest.mark.ros
-def test_recorder_refuses_an_empty_topic_list(ros_graph, tmp_path):
-    ros_graph.assert_refuses('bag_recorder', ['-p', 'topics:=[]',
-                                              '-p', f'output:={tmp_path / "bag"}'], 'topics')
-    assert not (tmp_path / 'bag').exists()

@@ -10,7 +10,8 @@ from twolink_dynamics.interface import (
     SETPOINT_TOPIC, SETPOINT_TRAJECTORY_TOPIC, stamp_to_ns)
 from twolink_dynamics.ros.stamps import ns_to_time
 
-BAGS = os.path.join(os.path.dirname(os.path.dirname(os.path.abspath(__file__))), 'bags')
+REPO_ROOT = os.path.abspath(os.path.join(os.path.dirname(__file__), '..', '..'))
+BAGS = os.path.join(REPO_ROOT, 'bags')
 
 
 def test_joint_columns_reorder_and_ignore_extra_names():

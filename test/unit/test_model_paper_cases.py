@@ -27,7 +27,7 @@ PAPER_TABLE = """
 | fig32 | -10 -> 20    | -40 -> -10   | 2     |
 | fig36 | 5 -> 20      | -40 -> -25   | 1     |
 """
-CASES_DIR = Path(__file__).resolve().parents[1] / 'config' / 'cases'
+CASES_DIR = Path(__file__).resolve().parents[2] / 'config' / 'cases'
 AVERAGE_SPEED_DEG = 15.0
 
 
