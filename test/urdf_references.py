@@ -10,10 +10,10 @@ and constraints are off, so nothing but the rigid bodies acts.
 
 import importlib.metadata
 import os
-import xml.etree.ElementTree as ElementTree
 
 import mujoco
 import numpy as np
+from twolink_dynamics.sim.mujoco_model import mujoco_urdf
 
 ROBOTS_DIR = str(importlib.metadata.distribution('example-robot-data').locate_file(
     'cmeel.prefix/share/example-robot-data/robots'))
@@ -24,27 +24,11 @@ def robot_path(relative):
     return os.path.join(ROBOTS_DIR, relative)
 
 
-def mujoco_text(urdf_text):
-    """Return the URDF without meshes and mimic tags, with MuJoCo compiler options."""
-    root = ElementTree.fromstring(urdf_text)
-    for link in root.findall('link'):
-        for tag in ('visual', 'collision'):
-            for element in link.findall(tag):
-                link.remove(element)
-    for joint in root.findall('joint'):
-        for element in joint.findall('mimic'):
-            joint.remove(element)
-    extension = ElementTree.SubElement(root, 'mujoco')
-    ElementTree.SubElement(extension, 'compiler', inertiafromgeom='false', fusestatic='false',
-                           discardvisual='true', balanceinertia='false', angle='radian')
-    return ElementTree.tostring(root, encoding='unicode')
-
-
 class MujocoReference:
     """MuJoCo's model of a URDF, evaluated joint by joint name."""
 
     def __init__(self, urdf_text, gravity=(0.0, 0.0, -9.81)):
-        self.model = mujoco.MjModel.from_xml_string(mujoco_text(urdf_text))
+        self.model = mujoco.MjModel.from_xml_string(mujoco_urdf(urdf_text))
         self.model.dof_damping[:] = 0.0
         self.model.dof_armature[:] = 0.0
         self.model.dof_frictionloss[:] = 0.0

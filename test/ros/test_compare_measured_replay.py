@@ -4,22 +4,12 @@ from measured_bags import START_NS, write_joint_states_bag
 import numpy as np
 import pytest
 from sensor_msgs.msg import JointState
+from test_compare_measured import ROBOT, smooth_motion
 
 from twolink_dynamics.analysis.measured import accelerations, load_joint_states, model_residuals
 from twolink_dynamics.config_paths import robot_file
-from twolink_dynamics.model.robot_params import RobotParams
 from twolink_dynamics.model.torque_split import torque_split
 from twolink_dynamics.ros.collector import Collector
-
-ROBOT = RobotParams()
-
-
-def smooth_motion(rate=100.0, seconds=6.0):
-    t = np.arange(int(seconds * rate) + 1) / rate
-    q = np.stack([0.6 * np.sin(0.9 * t), -0.4 + 0.5 * np.sin(1.4 * t + 0.2)], -1)
-    qd = np.stack([0.54 * np.cos(0.9 * t), 0.7 * np.cos(1.4 * t + 0.2)], -1)
-    qdd = np.stack([-0.486 * np.sin(0.9 * t), -0.98 * np.sin(1.4 * t + 0.2)], -1)
-    return t, q, qd, qdd
 
 
 @pytest.mark.ros
