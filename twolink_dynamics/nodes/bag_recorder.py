@@ -38,20 +38,17 @@ from std_srvs.srv import Trigger
 from ..bag.completeness import incomplete_marks, verdict_marks
 from ..bag.typestore import BagError
 from ..bag.writer import BagWriter
+from ..node_parameters import RCLPY_PARAMETERS
+from ..parameter_schema import node_schema
 from ..plots.robot_identity import ROBOT_KEY, robot_record
 from ..ros.message_types import message_class, qos_to_yaml
-from ..ros.node_main import EXECUTORS, run_draining_node
-from ..ros.params import declare, ParameterError
+from ..ros.node_main import run_draining_node
+from ..ros.params import declare_parameters, ParameterError
 from ..ros.qos import STREAM_DEPTH
 
-DEFAULT_TOPICS = [
-    'joint_setpoints', 'joint_setpoint_trajectory', 'feedforward_effort',
-    'feedforward_effort/acc', 'feedforward_effort/cent', 'feedforward_effort/cor',
-    'feedforward_effort/grv', '/diagnostics',
-]
-OWN_PARAMETERS = {'topics', 'output', 'storage', 'overwrite', 'flush_period', 'executor',
-                  'use_sim_time', 'discovery_period', 'start_type_description_service',
-                  'expected_samples'}
+#: What the recorder records unless told otherwise (parameters/bag_recorder.yaml).
+DEFAULT_TOPICS = list(node_schema('bag_recorder')['topics'].default)
+OWN_PARAMETERS = set(node_schema('bag_recorder')) | set(RCLPY_PARAMETERS)
 #: Topics that ``expected_samples`` does not apply to (their count depends on timing).
 UNCOUNTED_TOPICS = {'/diagnostics'}
 #: A split takes queued messages until none has come for this long [s] (or all expected).
@@ -70,34 +67,14 @@ class BagRecorder(Node):
         # ValueError naming no parameter for an empty list (topics:=[]), before any check of
         # ours could run. The other parameters (robot, case) are declared below as given.
         super().__init__(self.NODE_NAME, allow_undeclared_parameters=True)
-        topics = declare(self, 'topics', DEFAULT_TOPICS, 'topics to record (types are '
-                         'discovered)')
-        if not topics:
-            raise ParameterError("parameter 'topics' is empty; name at least one topic to "
-                                 'record')
-        self.topic_names = [self.resolve_topic_name(t) for t in topics]
-        output = declare(self, 'output', '', 'bag directory to write (required); set while '
-                         'recording: the bag ~/split_bag starts next', read_only=False)
-        storage = declare(self, 'storage', 'mcap', 'mcap (default, as Jazzy) or sqlite3')
-        overwrite = declare(self, 'overwrite', False, 'replace a bag already at output',
-                            read_only=False)
-        flush_period = declare(self, 'flush_period', 0.5, 'write to disk at least this '
-                               'often [s]')
-        discovery = declare(self, 'discovery_period', 0.1, 'look for new topics this often [s]')
-        self.expected_samples = declare(
-            self, 'expected_samples', 0, 'messages every recorded topic except /diagnostics '
-            'must hold for the bag to be marked complete (0: unknown); set while recording: '
-            'for the bag ~/split_bag starts next', 0, 2**31 - 1, read_only=False)
-        self.executor_kind = declare(self, 'executor', 'single_threaded',
-                                     f'executor to spin with: one of {EXECUTORS}')
+        parameters = declare_parameters(
+            self, writable=('output', 'overwrite', 'expected_samples'))
+        self.topic_names = [self.resolve_topic_name(t) for t in parameters.topics]
+        output, storage, overwrite, flush_period = (
+            parameters.output, parameters.storage, parameters.overwrite, parameters.flush_period)
+        self.expected_samples = parameters.expected_samples
+        self.executor_kind = parameters.executor
         self.passed_through = self._declare_passed_through()
-        if not output:
-            raise ParameterError("parameter 'output' (the bag directory) must be set")
-        if storage not in ('mcap', 'sqlite3'):
-            raise ParameterError(f"parameter 'storage' must be mcap or sqlite3, got {storage!r}")
-        if not 0.0 < flush_period <= 10.0:
-            raise ParameterError(f"parameter 'flush_period' must be in (0, 10] s, got "
-                                 f'{flush_period!r}')
         self.storage = storage
         self.flush_period = flush_period
         try:
@@ -114,7 +91,7 @@ class BagRecorder(Node):
         self.done = None
         self.exit_code = 0
         self.flush_timer = self.create_timer(flush_period, self.flush)
-        self.discovery_timer = self.create_timer(discovery, self.discover)
+        self.discovery_timer = self.create_timer(parameters.discovery_period, self.discover)
         self.add_on_set_parameters_callback(self.on_set_parameters)
         self.split_service = self.create_service(Trigger, '~/split_bag', self.on_split_bag)
         self.get_logger().info(f'recording {self.topic_names} to {output} ({storage})')
