@@ -163,32 +163,6 @@ def per_joint(parameters: dict, name: str, n: int, default: float = 0.0) -> tupl
         raise ParameterError(f'parameter {exc}') from None
 
 
-def declare_joint_names(node, default=('joint1', 'joint2'), count=2):
-    """Declare ``joint_names`` (distinct non-empty names, ``count`` of them unless None)."""
-    names = list(declare(node, 'joint_names', list(default),
-                         'names of the joints, in the order of every joint array'))
-    if (count is not None and len(names) != count) or len(set(names)) != len(names) \
-            or not all(names):
-        wanted = f'{count} distinct' if count is not None else 'distinct'
-        raise ParameterError(
-            f"parameter 'joint_names' must hold {wanted} non-empty names, got {names}")
-    return names
-
-
-def declare_joint_pair(node, name, description, low=0.0, default=(0.0, 0.0)):
-    """Declare a per-joint pair of finite values >= ``low`` (joint 1, joint 2); return it."""
-    values = [float(v) for v in declare(node, name, [float(v) for v in default], description)]
-    if len(values) != 2 or not all(math.isfinite(v) and v >= low for v in values):
-        raise ParameterError(f'parameter {name!r} needs two finite values >= {low} '
-                             f'(joint 1, joint 2), got {values}')
-    return values
-
-
-def declare_joint_limits(node, name, description):
-    """Declare a per-joint limit (one value for every joint or one per joint; .inf: none)."""
-    return [float(v) for v in declare(node, name, [math.inf], description)]
-
-
 def joint_limits(name, values, joint_names):
     """One limit > 0 per joint of ``joint_names`` from a declared limit's values."""
     n = len(joint_names)
