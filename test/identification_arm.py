@@ -4,18 +4,21 @@ Test helper: a 6-joint arm with generic inertials, and its simulated (MuJoCo) re
 The arm is example-robot-data's UR5 with every moving link's inertial made generic (mass,
 centre of mass off the axes, a full rotational inertia, all physically valid), so that no
 base parameter is zero by symmetry.  The simulated arm (twolink_dynamics.sim, MuJoCo reading
-the URDF) adds explicit viscous and Coulomb friction and a point payload on the last link,
+the URDF) adds viscous and Coulomb friction and a point payload on the last link,
 and tracks an excitation trajectory with PD + the nominal feedforward.
 """
 
 from typing import NamedTuple
 import xml.etree.ElementTree as ElementTree
 
+from measured_bags import write_joint_states_bag
 import numpy as np
 import pinocchio as pin
 
 from twolink_dynamics.analysis.excitation import motion_limits, optimise_excitation
-from twolink_dynamics.analysis.urdf_identification import base_parameter_set
+from twolink_dynamics.analysis.measured import accelerations, load_joint_states
+from twolink_dynamics.analysis.urdf_identification import (base_parameter_set, fit_urdf,
+                                                           regressor)
 from twolink_dynamics.model.motion import Motion
 from twolink_dynamics.model.urdf_model import UrdfChainModel
 from twolink_dynamics.sim.closed_loop import run_motion
@@ -31,6 +34,9 @@ PAYLOAD_LINK = 'wrist_3_link'
 FRICTION_SMOOTHING = 0.02
 #: The fit leaves out samples slower than this [rad/s]: tanh(7.5) = 1 - 6e-7.
 MIN_SPEED = 0.15
+#: A base parameter is significant when its torque is at least this share of the RMS torque
+#: of some joint (10 of the 36 on this excitation); smaller ones are judged by the torque.
+SIGNIFICANT_SHARE = 0.05
 
 
 def generic_arm_text(seed=3) -> str:
@@ -68,6 +74,14 @@ def true_parameters(model, base):
     return theta
 
 
+def torque_shares(model, base, q, qd, qdd, tau) -> np.ndarray:
+    """Return per base parameter its true torque's RMS over a joint's RMS torque (largest)."""
+    truth = base.combination @ true_parameters(model, base)
+    y = regressor(model, q, qd, qdd)[..., base.independent]
+    torque = np.sqrt(np.mean(np.asarray(tau) ** 2, axis=0))[:, None]
+    return (np.sqrt(np.mean((y * truth) ** 2, axis=0)) / torque).max(axis=0)
+
+
 class Recording(NamedTuple):
     """The simulated run at the simulation rate: t, q, qd, effort; the trajectory used."""
 
@@ -86,20 +100,28 @@ def excitation(model, base, evaluations=0):
                                samples=100, starts=6, evaluations=evaluations)
 
 
-def simulate_excitation(text, timestep=0.00025, periods=1.0) -> Recording:
+def simulate_excitation(text, timestep=0.00025, periods=1) -> Recording:
     """
-    Run the excitation on the simulated arm with friction and payload (MuJoCo, 4 kHz).
+    Run the excitation on the simulated arm with friction and payload (MuJoCo RK4, 4 kHz).
 
-    The friction torque is applied here, ``-fv qd - fc tanh(qd / 0.02)``: Coulomb friction
-    with a smooth reversal (no chatter of sign(qd) around qd = 0 in the recorded effort); it
-    is sign(qd) fc to 1e-6 above 0.15 rad/s, where the fit uses the samples (min_speed).
+    Viscous friction is MuJoCo's joint damping, evaluated inside the integrator (RK4) like
+    the rest of the dynamics. Coulomb friction, ``fc tanh(qd / 0.02)``, is applied with the
+    held effort: a smooth reversal (no chatter of sign(qd) around qd = 0), equal to
+    sign(qd) fc to 1e-6 above 0.15 rad/s, where the fit uses the samples (min_speed).
+
+    The controller's effort is held over each step, so it jumps at every sample time. The
+    effort recorded at t_k is the mean of the effort held just before and just after t_k,
+    which is the torque acting at t_k to O(h^2), as a torque sensor sampled at t_k reads it;
+    recording the held command itself would lag by half a step. ``periods`` repeats the
+    (periodic) excitation.
     """
     model = UrdfChainModel.from_urdf_string(text)
     base = base_parameter_set(model)
     found = excitation(model, base)
     trajectory = found.trajectory
     options = SimOptions(extra_payload_mass=PAYLOAD_MASS, extra_payload_offset=PAYLOAD_OFFSET,
-                         payload_link=PAYLOAD_LINK, timestep=timestep)
+                         payload_link=PAYLOAD_LINK, timestep=timestep, integrator='RK4',
+                         viscous_friction=VISCOUS, friction_model='mujoco')
     arm = SimArm(model, options, q0=trajectory.q0, urdf_text=text)
     inertia = np.diag(model.mass_matrix(trajectory.q0))
     kp, kd = inertia * 30.0 ** 2, 2.0 * inertia * 30.0
@@ -107,13 +129,73 @@ def simulate_excitation(text, timestep=0.00025, periods=1.0) -> Recording:
     t = np.arange(steps + 1) * timestep
     q_ref, qd_ref, qdd_ref = trajectory.evaluate(t)
     feedforward = model.split(q_ref, qd_ref, qdd_ref).total
-    q, qd, effort = (np.zeros_like(q_ref) for _ in range(3))
-    viscous, coulomb = np.array(VISCOUS), np.array(COULOMB)
+    q, qd, held = (np.zeros_like(q_ref) for _ in range(3))
+    coulomb = np.array(COULOMB)
     for k in range(steps + 1):
         q[k], qd[k] = arm.state()
-        effort[k] = feedforward[k] + kp * (q_ref[k] - q[k]) + kd * (qd_ref[k] - qd[k])
-        arm.step(effort[k] - viscous * qd[k] - coulomb * np.tanh(qd[k] / FRICTION_SMOOTHING))
+        held[k] = feedforward[k] + kp * (q_ref[k] - q[k]) + kd * (qd_ref[k] - qd[k])
+        arm.step(held[k] - coulomb * np.tanh(qd[k] / FRICTION_SMOOTHING))
+    effort = held.copy()
+    effort[1:] = 0.5 * (held[:-1] + held[1:])
     return Recording(t, q, qd, effort, found.condition_number)
+
+
+def one_period(recording: Recording) -> Recording:
+    """Return the first 10 s of ``recording`` (one period of the excitation)."""
+    end = int(np.searchsorted(recording.t, 10.0, side='right'))
+    return recording._replace(t=recording.t[:end], q=recording.q[:end],
+                              qd=recording.qd[:end], effort=recording.effort[:end])
+
+
+def messy_bag(path, recording, model, rng):
+    """Write a 1 kHz recording as a real driver might: jitter, drops, extra joints, no qd."""
+    index = np.arange(0, len(recording.t), 4)
+    index = index + rng.integers(-1, 2, len(index))             # +-0.25 ms stamp jitter
+    index = np.clip(index, 0, len(recording.t) - 1)
+    index = np.unique(index[rng.random(len(index)) > 0.03])     # 3 % dropped
+    names = list(model.joint_names) + ['gripper_joint']
+    order = rng.permutation(len(names))
+    values = [np.column_stack([x, np.zeros(len(x))])[:, order]
+              for x in (recording.q[index], recording.qd[index], recording.effort[index])]
+    write_joint_states_bag(path, recording.t[index], *values, names=[names[i] for i in order],
+                           fields=('position', 'effort'))
+
+
+#: Sensor noise of the noisy recording (standard deviations): position [rad] (an encoder's),
+#: velocity [rad/s], effort [N m].
+SENSOR_NOISE = (1e-5, 0.002, 0.02)
+
+
+class RecordingFit(NamedTuple):
+    """The fit of a recording, the samples it used and each parameter's torque share."""
+
+    result: object              # UrdfFit
+    relative_errors: np.ndarray  # per base parameter, against the simulated arm's
+    shares: np.ndarray          # per base parameter (torque_shares)
+
+
+def identify_recording(bag, model, base, recording, noise=None, window=41, seed=11):
+    """
+    Write ``recording`` at 1 kHz as /joint_states to ``bag``, read it back and fit it.
+
+    ``noise``: standard deviations of position, velocity and effort (None: none). The
+    accelerations are the Savitzky-Golay derivative (order 3) of the recorded velocity over
+    ``window`` samples; the filter's edges are left out.
+    """
+    every = slice(None, None, 4)
+    values = [recording.q[every], recording.qd[every], recording.effort[every]]
+    if noise is not None:
+        rng = np.random.default_rng(seed)
+        values = [x + rng.normal(0.0, sigma, x.shape) for x, sigma in zip(values, noise)]
+    write_joint_states_bag(bag, recording.t[every], *values, names=model.joint_names)
+    data = load_joint_states(bag, joint_names=model.joint_names)
+    qd, qdd = accelerations(data, 'savgol', window, 3)
+    inner = slice(window // 2, -(window // 2))
+    q, qd, qdd, tau = data.q[inner], qd[inner], qdd[inner], data.effort[inner]
+    result = fit_urdf(model, base, q, qd, qdd, tau, min_speed=MIN_SPEED)
+    truth = base.combination @ true_parameters(model, base)
+    return RecordingFit(result, np.abs(result.base_vector() / truth - 1.0),
+                        torque_shares(model, base, q, qd, qdd, tau))
 
 
 #: The closed-loop comparison: a bang-bang motion of every joint (closed_loop_study's).
@@ -122,8 +204,14 @@ CLOSED_LOOP_MOTION = Motion([0.0, -1.2, 1.0, -1.2, 0.0, 0.0], [0.5, -0.7, 1.5, -
 
 
 def closed_loop_rms(text, nominal, identified, motion=CLOSED_LOOP_MOTION) -> dict:
+    """Return RMS tracking errors [rad] per joint: {'nominal': ..., 'identified': ...}."""
+    runs = closed_loop_runs(text, nominal, identified, motion)
+    return {name: run.rms for name, run in runs.items()}
+
+
+def closed_loop_runs(text, nominal, identified, motion=CLOSED_LOOP_MOTION) -> dict:
     """
-    Return RMS tracking errors [rad] per joint with the nominal and the identified feedforward.
+    Return the closed-loop runs (CaseResult) with the nominal and the identified feedforward.
 
     The plant is the arm of ``text`` with the payload and friction; the controller is
     closed_loop_study's ``run_motion`` (EffortController), kp = 100 M_ii, kd = 20 M_ii at
@@ -134,8 +222,8 @@ def closed_loop_rms(text, nominal, identified, motion=CLOSED_LOOP_MOTION) -> dic
     options = SimOptions(extra_payload_mass=PAYLOAD_MASS, extra_payload_offset=PAYLOAD_OFFSET,
                          payload_link=PAYLOAD_LINK, viscous_friction=VISCOUS,
                          coulomb_friction=COULOMB, friction_model='explicit')
-    errors = {}
+    runs = {}
     for name, feedforward in (('nominal', nominal), ('identified', identified)):
         plant = SimArm(nominal, options, q0=motion.start, urdf_text=text)
-        errors[name] = run_motion(name, motion, feedforward, plant, kp, kd).rms
-    return errors
+        runs[name] = run_motion(name, motion, feedforward, plant, kp, kd)
+    return runs

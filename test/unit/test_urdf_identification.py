@@ -7,14 +7,14 @@ a payload the model does not know, and the closed loop of closed_loop_study.
 """
 
 from identification_arm import (closed_loop_rms, COULOMB, excitation, generic_arm_text,
-                                MIN_SPEED, simulate_excitation, true_parameters, VISCOUS)
-from measured_bags import write_joint_states_bag
+                                identify_recording, messy_bag, MIN_SPEED, one_period, SENSOR_NOISE,
+                                SIGNIFICANT_SHARE, simulate_excitation, true_parameters,
+                                VISCOUS)
 import numpy as np
 import pinocchio as pin
 import pytest
 
 from twolink_dynamics.analysis.excitation import check_within, sample
-from twolink_dynamics.analysis.measured import accelerations, load_joint_states
 from twolink_dynamics.analysis.urdf_identification import (base_parameter_set, fit_urdf,
                                                            identified_urdf, predicted_torques,
                                                            random_states, regressor)
@@ -88,55 +88,27 @@ def test_a_joint_at_rest_leaves_its_parameters_unexcited(arm):
 
 @pytest.fixture(scope='module')
 def recording(arm):
-    return simulate_excitation(arm[0])
+    return simulate_excitation(arm[0], periods=3)       # the 10 s excitation, three times
 
 
-def messy_bag(path, recording, model, rng):
-    """Write a 1 kHz recording as a real driver might: jitter, drops, extra joints, no qd."""
-    index = np.arange(0, len(recording.t), 4)
-    index = index + rng.integers(-1, 2, len(index))             # +-0.25 ms stamp jitter
-    index = np.clip(index, 0, len(recording.t) - 1)
-    index = np.unique(index[rng.random(len(index)) > 0.03])     # 3 % dropped
-    names = list(model.joint_names) + ['gripper_joint']
-    order = rng.permutation(len(names))
-    values = [np.column_stack([x, np.zeros(len(x))])[:, order]
-              for x in (recording.q[index], recording.qd[index], recording.effort[index])]
-    write_joint_states_bag(path, recording.t[index], *values, names=[names[i] for i in order],
-                           fields=('position', 'effort'))
-
-
-def relative_errors(result, model, base):
-    truth = base.combination @ true_parameters(model, base)
-    return np.abs(result.base_vector() / truth - 1.0)
-
-
-def test_simulated_recording_gives_back_the_payload_and_friction(arm, recording, tmp_path):
+@pytest.mark.parametrize('noise, window, tolerance', [(None, 41, 1e-3),
+                                                      (SENSOR_NOISE, 101, 0.02)])
+def test_simulated_recording_gives_back_the_base_parameters_and_friction(
+        noise, window, tolerance, arm, recording, tmp_path):
+    """30 s at 1 kHz: within 0.1 % without sensor noise, within 2 % with it (issue 12)."""
     text, model, base = arm
-    bag = str(tmp_path / 'ur5')
-    every = slice(None, None, 4)
-    write_joint_states_bag(bag, recording.t[every], recording.q[every], recording.qd[every],
-                           recording.effort[every], names=model.joint_names)
-    data = load_joint_states(bag, joint_names=model.joint_names)
-    qd, qdd = accelerations(data, 'savgol', 41, 3)
-    result = fit_urdf(model, base, data.q, qd, qdd, data.effort, min_speed=MIN_SPEED)
-    errors = relative_errors(result, model, base)
-    significant = significant_parameters(model, base, data.q, qd, qdd, data.effort)
+    fitted = identify_recording(str(tmp_path / 'ur5'), model, base, recording, noise, window)
+    result, errors = fitted.result, fitted.relative_errors
+    significant = fitted.shares >= SIGNIFICANT_SHARE
+    assert significant.sum() == 10
     named = dict(zip(np.array(base.names)[significant], errors[significant]))
-    assert errors[significant].max() < 0.03, named
-    np.testing.assert_allclose(result.friction('fv'), VISCOUS, rtol=0.01)
-    np.testing.assert_allclose(result.friction('fc'), COULOMB, rtol=0.01)
-    # Shoulder and elbow carry the payload: the fit removes >95 % of the nominal residual
-    # (what is left sits where the joints are slower than MIN_SPEED).
-    assert np.all(result.rms_residual_after[1:3] < 0.05 * result.rms_residual_before[1:3])
-
-
-def significant_parameters(model, base, q, qd, qdd, tau):
-    """Return the base parameters whose torque is >= 1 % of the RMS torque of some joint."""
-    truth = base.combination @ true_parameters(model, base)
-    y = regressor(model, q, qd, qdd)[..., base.independent]
-    torque = np.sqrt(np.mean(tau ** 2, axis=0))[:, None]
-    share = np.sqrt(np.mean((y * truth) ** 2, axis=0)) / torque
-    return share.max(axis=0) > 0.01
+    assert errors[significant].max() < tolerance, named
+    np.testing.assert_allclose(result.friction('fv'), VISCOUS, rtol=tolerance)
+    np.testing.assert_allclose(result.friction('fc'), COULOMB, rtol=tolerance)
+    if noise is None:
+        # Shoulder and elbow carry the payload: the fit removes >95 % of the nominal residual
+        # (what is left sits where the joints are slower than MIN_SPEED).
+        assert np.all(result.rms_residual_after[1:3] < 0.05 * result.rms_residual_before[1:3])
 
 
 def test_compare_measured_identifies_a_messy_recording_and_the_urdf_tracks_better(
@@ -145,7 +117,7 @@ def test_compare_measured_identifies_a_messy_recording_and_the_urdf_tracks_bette
     nominal = tmp_path / 'arm.urdf'
     nominal.write_text(text)
     bag = str(tmp_path / 'messy')
-    messy_bag(bag, recording, model, np.random.default_rng(5))
+    messy_bag(bag, one_period(recording), model, np.random.default_rng(5))
     out = tmp_path / 'identified.urdf'
     report = tmp_path / 'identification.md'
     assert compare_measured.main([bag, '--robot-description', str(nominal), '--window', '61',
