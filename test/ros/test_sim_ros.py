@@ -18,12 +18,14 @@ from std_msgs.msg import Float64MultiArray
 
 from twolink_dynamics.bag.reader import read_messages
 from twolink_dynamics.config_paths import robot_file
+from twolink_dynamics.model.fourier_trajectory import load_fourier_trajectory, PlayedExcitation
 from twolink_dynamics.model.paper_cases import PAPER_CASES
 from twolink_dynamics.model.robot_params import load_robot_params
 from twolink_dynamics.nodes.effort_controller import FEEDFORWARD_USED_TOPIC
 from twolink_dynamics.ros.collector import Collector
 from twolink_dynamics.ros.qos import STREAM_QOS
 from twolink_dynamics.sim.closed_loop import urdf_study
+from twolink_dynamics.tools import closed_loop_study, excitation_trajectory
 from twolink_dynamics.tools.closed_loop_ros import (paper_graph_arm, start_sim_graph,
                                                     start_trajectory, urdf_graph_arm)
 from urdf_references import robot_path
@@ -284,3 +286,30 @@ def test_controller_waits_for_fresh_inputs_before_answering_a_state(ros_graph):
                 for sp, x, v, f in zip((0.5, 0.6), q, qd, (5.0, 6.0))]
     assert np.allclose(command.effort, expected, rtol=0, atol=1e-12)
     assert controller.poll() is None
+
+
+@pytest.mark.ros
+def test_closed_loop_study_plays_an_excitation_on_the_urdf_arm(domain_id, tmp_path):
+    """closed_loop_study --excitation: trajectory_node plays the file; sim_arm follows it."""
+    excitation = str(tmp_path / 'excitation.yaml')
+    assert excitation_trajectory.main(['--robot-description', UR5, '--output', excitation,
+                                       '--period', '1.5', '--evaluations', '0',
+                                       '--velocity-fraction', '0.2']) == 0
+    bag = str(tmp_path / 'run')
+    assert closed_loop_study.main(['--robot-description', UR5, '--excitation', excitation,
+                                   '--ros', 'motion', '--output', bag,
+                                   '--domain-id', str(domain_id)]) == 0
+    played = PlayedExcitation(load_fourier_trajectory(excitation), 1)
+    setpoints = [m.msg for m in read_messages(bag, ['/joint_setpoints'])]
+    t0 = stamp_ns(setpoints[0])
+    t = np.array([(stamp_ns(m) - t0) * 1e-9 for m in setpoints])
+    assert t[-1] >= played.duration
+    q, qd, _ = played.evaluate(t)
+    np.testing.assert_allclose([m.position for m in setpoints], q, rtol=0, atol=1e-12)
+    np.testing.assert_allclose([m.velocity for m in setpoints], qd, rtol=0, atol=1e-12)
+    states = {stamp_ns(m.msg): m.msg for m in read_messages(bag, ['/joint_states'])}
+    errors = np.degrees([np.subtract(states[stamp_ns(s)].position, s.position)
+                         for s in setpoints if stamp_ns(s) in states])
+    assert len(errors) >= 0.9 * len(setpoints)
+    assert np.all(np.abs(errors).max(axis=0) < 5.0), np.abs(errors).max(axis=0)
+    assert all(len(m.effort) == 6 for m in states.values())

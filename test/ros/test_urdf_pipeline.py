@@ -17,12 +17,14 @@ from stamped_messages import stamp_ns
 from std_msgs.msg import String
 from twolink_dynamics.config_paths import case_file, robot_file
 from twolink_dynamics.model.dynamics_model import PaperArmModel
+from twolink_dynamics.model.fourier_trajectory import load_fourier_trajectory, PlayedExcitation
 from twolink_dynamics.model.robot_params import load_robot_params
 from twolink_dynamics.model.torque_split import PARTS
 from twolink_dynamics.model.urdf_model import UrdfChainModel
 from twolink_dynamics.nodes.dynamics_node import PART_TOPICS
 from twolink_dynamics.ros.collector import Collector
 from twolink_dynamics.ros.robot_model import ROBOT_DESCRIPTION_QOS
+from twolink_dynamics.tools import excitation_trajectory
 from urdf_references import robot_path
 
 UR5 = robot_path('ur_description/urdf/ur5_robot.urdf')
@@ -191,3 +193,24 @@ def test_run_case_refuses_a_bad_motion_file(text, named, tmp_path, capsys):
                           '--no-record']) == 2
     err = capsys.readouterr().err
     assert named in err and 'Traceback' not in err
+
+
+@pytest.mark.ros
+def test_trajectory_node_plays_an_excitation_file(ros_graph, tmp_path):
+    """excitation_trajectory's file, played twice: the samples are the series at k / rate."""
+    excitation = str(tmp_path / 'excitation.yaml')
+    assert excitation_trajectory.main(['--robot-description', UR5, '--output', excitation,
+                                       '--period', '2', '--evaluations', '0']) == 0
+    trajectory = PlayedExcitation(load_fourier_trajectory(excitation), 2)
+    collector, _ = run_motion(
+        ros_graph, ['-p', f'robot_description_file:={UR5}'],
+        [UR5_MOTION[0], UR5_MOTION[1], '-p', f'excitation_file:={excitation}',
+         '-p', 'excitation_periods:=2', '-p', 'rate:=100.0'], expected=401)
+    setpoints = collector.messages['joint_setpoints']
+    t = (np.array([stamp_ns(m) for m in setpoints]) - stamp_ns(setpoints[0])) * 1e-9
+    np.testing.assert_allclose(t, np.arange(401) / 100.0, rtol=0, atol=1e-9)
+    q, qd, _ = trajectory.evaluate(t)
+    np.testing.assert_allclose([m.position for m in setpoints], q, rtol=0, atol=1e-12)
+    np.testing.assert_allclose([m.velocity for m in setpoints], qd, rtol=0, atol=1e-12)
+    np.testing.assert_allclose(qd[[0, 200, 400]], 0.0, atol=1e-9)   # at rest at each period
+    check_every_part(collector, UrdfChainModel.from_urdf_file(UR5))

@@ -23,6 +23,8 @@ from twolink_dynamics.sim.closed_loop import (closed_loop, open_loop, study_opti
 from twolink_dynamics.tools.closed_loop_study import main, parse_args
 from urdf_references import ROBOTS_DIR
 
+UR5_PATH = os.path.join(ROBOTS_DIR, 'ur_description/urdf/ur5_robot.urdf')
+
 ROBOT = load_robot_params(robot_file())
 ONE_DEGREE = math.radians(1.0)
 #: Cases where link 2 spends the motion above the horizontal (or ends there): gravity makes
@@ -151,3 +153,26 @@ def test_urdf_study_writes_the_table_and_refuses_bad_input(tmp_path, capsys):
                      (['--joints', 'elbow', 'wrist'], "joint 'elbow'")):
         assert main(['--robot-description', ur5, *bad]) == 2
         assert why in capsys.readouterr().err
+
+
+def test_an_excitation_is_refused_where_it_cannot_play(tmp_path, capsys):
+    """--excitation plays through the graph from the excitation's start, on a URDF arm."""
+    missing = str(tmp_path / 'missing.yaml')
+    for words in (['--excitation', missing, '--ros', 'fig22'],
+                  ['--robot-description', UR5_PATH, '--excitation', missing],
+                  ['--robot-description', UR5_PATH, '--excitation', missing, '--ros', 'motion',
+                   '--start', '0', '0', '0', '0', '0', '0'],
+                  ['--robot-description', UR5_PATH, '--excitation', missing, '--ros', 'motion',
+                   '--excitation-periods', '0']):
+        with pytest.raises(SystemExit) as exit_info:
+            parse_args(words)
+        assert exit_info.value.code == 2
+        assert '--excitation' in capsys.readouterr().err
+    broken = tmp_path / 'broken.yaml'
+    broken.write_text('joint_names: [a]\nperiod: 1.0\nq0: [0.0]\na: [[0.0, 0.0]]\n'
+                      'b: [[0.0, 0.0]]\n')
+    for path in (missing, str(broken)):
+        assert main(['--robot-description', UR5_PATH, '--excitation', path, '--ros',
+                     'motion']) == 2
+        err = capsys.readouterr().err
+        assert err.startswith('closed_loop_study: ') and err.count('\n') == 1, err

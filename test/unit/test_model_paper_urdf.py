@@ -32,7 +32,7 @@ def test_committed_urdf_is_what_write_urdf_writes(tmp_path):
 
 def test_write_urdf_refuses_a_bad_file(tmp_path, capsys):
     assert write_urdf_main([str(tmp_path / 'missing.yaml')]) == 2
-    assert 'cannot read robot parameter file' in capsys.readouterr().err
+    assert 'robot parameter file' in (err := capsys.readouterr().err) and 'cannot be read' in err
 
 
 def _paper_motion(case, rate=200.0):

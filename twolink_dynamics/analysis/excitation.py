@@ -23,58 +23,13 @@ import scipy.optimize
 
 from .identification import IdentificationError
 from .urdf_identification import scaled_condition_number
+from ..model.fourier_trajectory import FourierTrajectory
+
+__all__ = ['Excitation', 'FourierTrajectory', 'Limits', 'check_within', 'motion_limits',
+           'optimise_excitation', 'rest_constraint_basis', 'sample', 'scaled_into_limits']
 
 #: Samples per period on which position and velocity limits are checked.
 LIMIT_SAMPLES = 2000
-
-
-class FourierTrajectory(NamedTuple):
-    """A finite Fourier series per joint: q0 (n,), a and b (n, H), period [s]."""
-
-    joint_names: tuple
-    period: float
-    q0: np.ndarray
-    a: np.ndarray
-    b: np.ndarray
-
-    @property
-    def harmonics(self) -> int:
-        """Return the number of harmonics H."""
-        return self.a.shape[1]
-
-    def evaluate(self, t):
-        """Return q, qd, qdd (N, n) at the times ``t`` [s] (exact derivatives)."""
-        t = np.asarray(t, dtype=float).reshape(-1, 1, 1)
-        w = 2.0 * np.pi / self.period
-        wl = w * np.arange(1, self.harmonics + 1)
-        s, c = np.sin(wl * t), np.cos(wl * t)
-        q = self.q0 + np.sum(self.a / wl * s - self.b / wl * c, axis=-1)
-        qd = np.sum(self.a * c + self.b * s, axis=-1)
-        qdd = np.sum(wl * (-self.a * s + self.b * c), axis=-1)
-        return q, qd, qdd
-
-    def as_dict(self) -> dict:
-        """Return the trajectory as plain lists (for YAML)."""
-        return {'joint_names': list(self.joint_names), 'period': float(self.period),
-                'q0': self.q0.tolist(), 'a': self.a.tolist(), 'b': self.b.tolist()}
-
-    @classmethod
-    def from_dict(cls, values: dict) -> 'FourierTrajectory':
-        """Build the trajectory from :meth:`as_dict`'s mapping; ValueError if malformed."""
-        try:
-            names = tuple(str(n) for n in values['joint_names'])
-            q0 = np.asarray(values['q0'], dtype=float)
-            a = np.asarray(values['a'], dtype=float)
-            b = np.asarray(values['b'], dtype=float)
-            period = float(values['period'])
-        except (KeyError, TypeError, ValueError) as exc:
-            raise ValueError(f'not a Fourier trajectory: {exc}') from None
-        n = len(names)
-        if q0.shape != (n,) or a.ndim != 2 or a.shape[0] != n or b.shape != a.shape \
-                or not period > 0.0:
-            raise ValueError(f'a Fourier trajectory needs q0 ({n}), a and b ({n}, H) and a '
-                             f'period > 0, got {q0.shape}, {a.shape}, {b.shape}, {period}')
-        return cls(names, period, q0, a, b)
 
 
 def rest_constraint_basis(harmonics: int) -> np.ndarray:

@@ -2,10 +2,9 @@
 
 from dataclasses import asdict, dataclass, fields
 import math
-import re
 from typing import Optional, Sequence
 
-import yaml
+from .yaml_file import read_yaml_file
 
 #: Parameter names and their meaning (SI units); the order is the YAML order.
 PARAMETER_DOCS = {
@@ -20,16 +19,6 @@ PARAMETER_DOCS = {
     'payload_offset_x': 'payload position along x2 from the tip of link 2 [m]',
     'payload_offset_y': 'payload position along y2 from the tip of link 2 [m]',
 }
-
-
-class _Yaml12FloatLoader(yaml.SafeLoader):
-    """SafeLoader that also reads ``1e-5`` (no dot) as a float, as rcl's parser does."""
-
-
-_Yaml12FloatLoader.add_implicit_resolver(
-    'tag:yaml.org,2002:float',
-    re.compile(r'^[-+]?(?:[0-9]+(?:\.[0-9]*)?|\.[0-9]+)[eE][-+]?[0-9]+$'),
-    list('-+0123456789.'))
 
 
 class RobotParamsError(ValueError):
@@ -147,15 +136,7 @@ def read_robot_values(path: str, node_names: Sequence[str] = ('dynamics_node',))
     values too). Keys that are other parameters of the package's nodes are skipped; any
     other key (a typo such as ``m_2``) is refused by name.
     """
-    try:
-        with open(path, 'r', encoding='utf-8') as stream:
-            document = yaml.load(stream, Loader=_Yaml12FloatLoader)
-    except OSError as exc:
-        raise RobotParamsError(f'cannot read robot parameter file {path!r}: '
-                               f'{exc.strerror or exc}') from None
-    except yaml.YAMLError as exc:
-        raise RobotParamsError(f'robot parameter file {path!r} is not valid YAML: '
-                               f'{str(exc).splitlines()[0]}') from None
+    document = read_yaml_file(path, 'robot parameter file', RobotParamsError)
     section = _find_robot_section(document, node_names)
     if not isinstance(section, dict):
         raise RobotParamsError(f'robot parameter file {path!r}: expected a mapping')

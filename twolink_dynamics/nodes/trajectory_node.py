@@ -1,5 +1,5 @@
 """
-trajectory_node: publishes the paper's bang-bang motion as joint setpoints.
+trajectory_node: publishes the paper's bang-bang motion (or an excitation) as joint setpoints.
 
 By default it plays one motion and exits (``hold_goal`` keeps it publishing the goal). With
 ``motion_service:=true`` it stays up and plays a motion each time its ``~/start_motion``
@@ -7,6 +7,8 @@ service (std_srvs/srv/Trigger) is called; the motion parameters (``case``,
 ``start_positions``, ``goal_positions``, ``duration``, ``average_speed``, ``peak_speed``) can
 then be changed between motions through the standard parameter services, are validated
 together when they are set, and are refused while a motion plays (docs/main_job.md).
+``excitation_file`` plays the Fourier excitation excitation_trajectory writes instead, for
+``excitation_periods`` periods, then (``hold_goal``) holds its end at rest.
 """
 
 from fractions import Fraction
@@ -21,6 +23,7 @@ from std_srvs.srv import Trigger
 from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
 
 from ..model.bang_bang_profile import bang_bang_profile, sample_count
+from ..model.fourier_trajectory import load_fourier_trajectory, PlayedExcitation
 from ..model.motion import MotionError, resolve_motion
 from ..parameter_schema import node_schema
 from ..ros.node_main import run_node
@@ -29,7 +32,8 @@ from ..ros.qos import STREAM_QOS
 from ..ros.stamps import ns_to_time
 
 #: The parameters that describe a motion; with motion_service they can change between motions.
-MOTION_PARAMETERS = ('case', 'start_positions', 'goal_positions', 'duration', 'average_speed',
+MOTION_PARAMETERS = ('excitation_file', 'excitation_periods', 'case', 'start_positions',
+                     'goal_positions', 'duration', 'average_speed',
                      'peak_speed')
 
 
@@ -93,6 +97,8 @@ class TrajectoryNode(Node):
             value = values[name]
             return None if value is None or len(value) == 0 else list(value)
         case = values['case']
+        if values['excitation_file']:
+            return self.resolve_excitation(values, given)
         if case and len(self.joint_names) != 2:
             raise MotionError(f"parameter 'case' is a motion of the paper's two joints, "
                               f'but joint_names has {len(self.joint_names)}')
@@ -100,16 +106,49 @@ class TrajectoryNode(Node):
                               values['duration'], values['average_speed'],
                               values['peak_speed'], len(self.joint_names))
 
+    def resolve_excitation(self, values, given):
+        """Load the excitation file of ``values``; MotionError if it or the rest is wrong."""
+        path = values['excitation_file']
+        mixed = ['case'] if values['case'] else []
+        mixed += [name for name in ('start_positions', 'goal_positions') if given(name)]
+        mixed += [name for name in ('duration', 'average_speed', 'peak_speed') if values[name]]
+        if mixed:
+            raise MotionError(f"parameter 'excitation_file' is set: the motion is the "
+                              f'excitation, so {", ".join(map(repr, mixed))} must not be')
+        try:
+            trajectory = load_fourier_trajectory(path)
+        except ValueError as exc:
+            raise MotionError(str(exc)) from None
+        if list(trajectory.joint_names) != self.joint_names:
+            raise MotionError(f'the excitation file {path!r} moves the joints '
+                              f'{list(trajectory.joint_names)}, joint_names is '
+                              f'{self.joint_names}: set joint_names to its joints')
+        return PlayedExcitation(trajectory, values['excitation_periods'])
+
     def use_motion(self, motion):
-        """Make ``motion`` the one the next start plays."""
+        """Make ``motion`` (a bang-bang Motion or a PlayedExcitation) the next one."""
         self.case = self._motion_values['case']
-        self.start, self.goal, self.duration = motion
+        self.motion = motion
+        self.start, self.goal, self.duration = motion.start, motion.goal, motion.duration
         self.last_index = sample_count(self.duration, self.rate)
+
+    def profile(self, offsets):
+        """Return q, qd, qdd (N, n) at the offsets [ns] from the start of the motion."""
+        times = [o * 1e-9 for o in offsets]
+        if isinstance(self.motion, PlayedExcitation):
+            return self.motion.evaluate(times)
+        motion = bang_bang_profile(times, self.start, self.goal, self.duration)
+        return motion.q, motion.qd, motion.qdd
 
     def motion_text(self):
         """Describe the motion in one line for the log and the service's answer."""
+        samples = f'{self.last_index + 1} samples at {self.rate} Hz'
+        if isinstance(self.motion, PlayedExcitation):
+            return (f'excitation {self._motion_values["excitation_file"]}: '
+                    f'{self.motion.periods} x {self.motion.trajectory.period} s from '
+                    f'{[round(v, 6) for v in self.start]} rad, {samples}')
         return (f'{self.case or "motion"}: {self.start} -> {self.goal} rad in '
-                f'{self.duration} s, {self.last_index + 1} samples at {self.rate} Hz')
+                f'{self.duration} s, {samples}')
 
     def busy_text(self):
         """Say what the node is doing while a motion is on (for a refusal)."""
@@ -195,13 +234,12 @@ class TrajectoryNode(Node):
     def whole_trajectory(self) -> JointTrajectory:
         """Return the motion as one JointTrajectory: points k = 0..N at t_k = k / rate."""
         offsets = [self.offset_ns(k) for k in range(self.last_index + 1)]
-        motion = bang_bang_profile([o * 1e-9 for o in offsets], self.start, self.goal,
-                                   self.duration)
+        q, qd, qdd = self.profile(offsets)
         trajectory = JointTrajectory(joint_names=self.joint_names)
         trajectory.points = [
             JointTrajectoryPoint(
-                positions=motion.q[k].tolist(), velocities=motion.qd[k].tolist(),
-                accelerations=motion.qdd[k].tolist(),
+                positions=q[k].tolist(), velocities=qd[k].tolist(),
+                accelerations=qdd[k].tolist(),
                 time_from_start=Duration(sec=o // 1_000_000_000, nanosec=o % 1_000_000_000))
             for k, o in enumerate(offsets)]
         return trajectory
@@ -251,12 +289,11 @@ class TrajectoryNode(Node):
     def publish_samples(self, first: int, last: int):
         """Publish samples first..last (inclusive) in order, computed in one vectorised call."""
         offsets = [self.offset_ns(k) for k in range(first, last + 1)]
-        motion = bang_bang_profile([o * 1e-9 for o in offsets], self.start, self.goal,
-                                   self.duration)
+        positions, velocities, accelerations = self.profile(offsets)
         for i, offset in enumerate(offsets):
             stamp = ns_to_time(self.start_ns + offset)
-            q = motion.q[i].tolist()
-            qd = motion.qd[i].tolist()
+            q = positions[i].tolist()
+            qd = velocities[i].tolist()
             state = JointState()
             state.header.stamp = stamp
             state.name = self.joint_names
@@ -267,7 +304,7 @@ class TrajectoryNode(Node):
             trajectory.header.stamp = stamp
             trajectory.joint_names = self.joint_names
             trajectory.points = [JointTrajectoryPoint(
-                positions=q, velocities=qd, accelerations=motion.qdd[i].tolist(),
+                positions=q, velocities=qd, accelerations=accelerations[i].tolist(),
                 time_from_start=Duration(sec=0, nanosec=0))]
             self.trajectory_publisher.publish(trajectory)
 

@@ -46,6 +46,19 @@ trajectory_node:
     description: 'peak speed of the joint with the largest travel [rad/s]; 0: unused'
     validation:
       bounds<>: [0.0, 1000.0]
+  excitation_file:
+    type: string
+    default_value: ''
+    description: >-
+      play this excitation (the YAML excitation_trajectory writes: a Fourier series per
+      joint) instead of a bang-bang motion; its joint_names must be joint_names; excludes
+      case, start_positions, goal_positions, duration and the speeds
+  excitation_periods:
+    type: int
+    default_value: 1
+    description: how many periods of the excitation to play
+    validation:
+      bounds<>: [1, 1000]
   rate:
     type: double
     default_value: 100.0

@@ -13,7 +13,7 @@ from typing import Dict, List, NamedTuple, Optional, Sequence
 
 import yaml
 
-from ..model.robot_params import _Yaml12FloatLoader
+from ..model.yaml_file import read_yaml_file, Yaml12FloatLoader
 from ..node_parameters import ALL_PARAMETERS, RCLPY_PARAMETERS
 
 #: Options of ``--ros-args`` that take one argument (besides -p and --params-file).
@@ -57,7 +57,7 @@ def ros_arguments(argv: Sequence[str]) -> List[str]:
 
 def _parse_value(text: str, source: str):
     try:
-        return yaml.load(text, Loader=_Yaml12FloatLoader) if text.strip() else ''
+        return yaml.load(text, Loader=Yaml12FloatLoader) if text.strip() else ''
     except yaml.YAMLError as exc:
         raise ParameterSourceError(f'{source}: cannot parse the value {text!r}: '
                                    f'{str(exc).splitlines()[0]}') from None
@@ -84,17 +84,7 @@ def _section_applies(key: str, node_name: str) -> bool:
 
 def read_params_file(path: str) -> dict:
     """Load a ROS 2 params file; one-line error for a missing or malformed one."""
-    try:
-        with open(path, 'r', encoding='utf-8') as stream:
-            document = yaml.load(stream, Loader=_Yaml12FloatLoader)
-    except OSError as exc:
-        raise ParameterSourceError(
-            f'params file {path!r} cannot be read: {exc.strerror or exc}') from None
-    except yaml.YAMLError as exc:
-        where = getattr(exc, 'problem_mark', None)
-        line = f' (line {where.line + 1})' if where is not None else ''
-        raise ParameterSourceError(f'params file {path!r} is not valid YAML{line}: '
-                                   f'{getattr(exc, "problem", None) or exc}') from None
+    document = read_yaml_file(path, 'params file', ParameterSourceError)
     if not isinstance(document, dict) or not all(
             isinstance(section, dict) and isinstance(section.get('ros__parameters'), dict)
             for section in document.values()):

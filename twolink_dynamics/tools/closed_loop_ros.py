@@ -10,6 +10,7 @@ the offline study (:mod:`twolink_dynamics.sim.closed_loop`), as parameter dicts.
 
 import os
 import tempfile
+import time
 from typing import Dict, NamedTuple, Sequence
 
 from ..config_paths import case_file
@@ -32,7 +33,7 @@ class GraphArm(NamedTuple):
     joints: Dict[str, object]     # joint_names for every node, {} for the paper's default
     motion_files: Sequence[str]   # trajectory_node's motion: params files
     motion_parameters: Dict[str, object]  # ... and parameters
-    motion: Motion
+    motion: Motion                # or a PlayedExcitation (start, goal, duration)
     kp: tuple
     kd: tuple
     options: SimOptions
@@ -45,14 +46,24 @@ def paper_graph_arm(case, robot_path, params: RobotParams, kp=DEFAULT_KP,
                     tuple(kp), tuple(kd), study_options(params))
 
 
-def urdf_graph_arm(study: UrdfStudy) -> GraphArm:
-    """Return the URDF study's arm and motion for the ROS graph."""
+def urdf_graph_arm(study: UrdfStudy, excitation_file=None, excitation=None) -> GraphArm:
+    """
+    Return the URDF study's arm and motion for the ROS graph.
+
+    With ``excitation_file`` and its ``excitation`` (PlayedExcitation), trajectory_node
+    plays the excitation instead of the study's bang-bang motion.
+    """
     motion = study.motion
-    return GraphArm('motion', [], {'robot_description_file': study.path},
-                    {'joint_names': list(study.model.joint_names)}, [],
-                    {'start_positions': [float(q) for q in motion.start],
-                     'goal_positions': [float(q) for q in motion.goal],
-                     'duration': float(motion.duration)},
+    parameters = {'start_positions': [float(q) for q in motion.start],
+                  'goal_positions': [float(q) for q in motion.goal],
+                  'duration': float(motion.duration)}
+    if excitation_file:
+        parameters = {'excitation_file': os.path.abspath(excitation_file),
+                      'excitation_periods': int(excitation.periods)}
+        motion = excitation
+    return GraphArm('excitation' if excitation_file else 'motion', [],
+                    {'robot_description_file': study.path},
+                    {'joint_names': list(study.model.joint_names)}, [], parameters,
                     motion, study.kp, study.kd, study.options)
 
 
@@ -135,13 +146,25 @@ def ros_run(arm: GraphArm, bag, domain_id=None, log_dir=None, use_feedforward=Tr
             first, last = msgs[0].header.stamp, msgs[-1].header.stamp
             return (last.sec - first.sec) + (last.nanosec - first.nanosec) * 1e-9
 
-        done = graph.spin_until(lambda: setpoint_seconds() >= duration + hold
-                                or any(p.poll() is not None for p in processes.values()),
-                                timeout + duration)
+        # The lockstep graph runs slower than real time on a loaded machine: give up only
+        # when simulated time stops advancing for ``timeout`` s, not after a fixed time.
+        progress = {'seconds': -1.0, 'since': time.monotonic()}
+
+        def finished_or_stalled():
+            seconds = setpoint_seconds()
+            if seconds > progress['seconds']:
+                progress.update(seconds=seconds, since=time.monotonic())
+            return (seconds >= duration + hold or time.monotonic() - progress['since'] > timeout
+                    or any(p.poll() is not None for p in processes.values()))
+
+        graph.spin_until(finished_or_stalled, float('inf'))
+        done = setpoint_seconds() >= duration + hold
         failed = graph.ended()
         if failed or not done:
             text = '\n'.join(f'--- {p.name}:\n{p.output()}' for p in failed)
-            raise RuntimeError(f'{arm.name}: the simulated run did not complete\n{text}')
+            raise RuntimeError(f'{arm.name}: the simulated run did not complete (simulated '
+                               f'time stopped at {setpoint_seconds():.3f} s of '
+                               f'{duration + hold:g} s for {timeout:g} s)\n{text}')
         trajectory.stop()
         if processes['bag_recorder'].stop() != 0:
             raise RuntimeError(f'bag_recorder failed:\n{processes["bag_recorder"].output()}')

@@ -13,7 +13,8 @@ bang-bang motion of every joint, the feedforward of :class:`UrdfChainModel` of t
 and the simulated arm (MuJoCo, from the same URDF) with friction and a payload the model does
 not know; ``--write-table FILE`` writes the table with the command that made it.
 
-``--ros CASE`` (or ``--ros motion`` with ``--robot-description``) runs through the real ROS
+``--ros CASE`` (or ``--ros motion`` with ``--robot-description``, the bang-bang motion or
+with ``--excitation FILE`` an excitation of excitation_trajectory) runs through the real ROS
 graph instead (trajectory_node, dynamics_node, effort_controller and sim_arm as processes
 with use_sim_time, :mod:`twolink_dynamics.tools.closed_loop_ros`) and records /joint_states
 and the other topics to a bag.
@@ -26,6 +27,7 @@ import sys
 import time
 
 from ..config_paths import robot_file
+from ..model.fourier_trajectory import load_fourier_trajectory, PlayedExcitation
 from ..model.paper_cases import PAPER_CASES
 from ..model.robot_params import load_robot_params, RobotParamsError
 from ..model.urdf_model import RobotDescriptionError
@@ -83,6 +85,11 @@ def parse_args(argv):
     parser.add_argument('--ros', metavar='CASE', default=None,
                         help="run CASE (URDF: 'motion') through the ROS graph and record a bag "
                         'instead')
+    parser.add_argument('--excitation', metavar='FILE', default=None,
+                        help='URDF with --ros motion: play this excitation (the YAML of '
+                        'excitation_trajectory) instead of the bang-bang motion')
+    parser.add_argument('--excitation-periods', type=int, default=1, metavar='N',
+                        help='with --excitation: periods to play (default 1)')
     parser.add_argument('--pd-only', action='store_true',
                         help='with --ros: run the controller without feedforward')
     parser.add_argument('--output', default=None, help='with --ros: bag directory '
@@ -95,6 +102,13 @@ def parse_args(argv):
                          'case and no --robot')
         if args.ros not in (None, 'motion'):
             parser.error("with --robot-description, --ros takes 'motion'")
+        if args.excitation and (args.ros != 'motion' or args.start or args.goal):
+            parser.error('--excitation is played through the ROS graph (--ros motion) and '
+                         'starts where the excitation does: give no --start or --goal')
+        if args.excitation_periods < 1:
+            parser.error(f'--excitation-periods must be >= 1, got {args.excitation_periods}')
+    elif args.excitation:
+        parser.error('--excitation needs --robot-description URDF (and --ros motion)')
     else:
         for case in args.cases + ([args.ros] if args.ros else []):
             if case not in PAPER_CASES:
@@ -164,7 +178,17 @@ def _ros_main(args, arm):
 def urdf_main(args, argv):
     """Run the closed loop of the URDF arm (offline table or --ros)."""
     gains_note = ''
+    excitation = None
     try:
+        if args.excitation:
+            excitation = PlayedExcitation(load_fourier_trajectory(args.excitation),
+                                          args.excitation_periods)
+            args.joints = args.joints or list(excitation.trajectory.joint_names)
+            if list(excitation.trajectory.joint_names) != list(args.joints):
+                raise ValueError(f'the excitation {args.excitation!r} moves '
+                                 f'{list(excitation.trajectory.joint_names)}, not --joints '
+                                 f'{list(args.joints)}')
+            args.start, args.goal = excitation.start, excitation.goal
         study = urdf_study(args.robot_description, args.joints, args.start, args.goal,
                            args.duration, args.kp, args.kd, args.viscous, args.coulomb,
                            args.payload_mass, args.payload_link, args.payload_offset,
@@ -177,7 +201,7 @@ def urdf_main(args, argv):
         return 2
     if args.ros:
         from .closed_loop_ros import urdf_graph_arm
-        return _ros_main(args, urdf_graph_arm(study))
+        return _ros_main(args, urdf_graph_arm(study, args.excitation, excitation))
     conditions = urdf_conditions(study, gains_note)
     print(f'Closed loop, PD + feedforward against PD alone. {conditions}\n')
     lines, _ = urdf_table(study)
