@@ -102,6 +102,9 @@ def test_motion_service_plays_motions_on_request_and_refuses_bad_ones(ros_graph)
         ({'start_positions': [0.0]}, 'one value per joint (2)'),
         ({'start_positions': [0.0, math.nan], 'goal_positions': [1.0, 1.0]}, 'finite'),
         ({'duration': 1.0, 'average_speed': 0.5}, "only one of 'duration'"),
+        ({'excitation_file': '/nonexistent/excitation.yaml'}, "so 'case' must not be"),
+        ({'excitation_file': '/nonexistent/excitation.yaml', 'case': ''}, 'cannot be read'),
+        ({'excitation_file': robot_file(), 'case': ''}, 'not a Fourier trajectory'),
     ]
     for values, reason in refused:
         ok, why = services.set_parameters(**values)
