@@ -7,6 +7,7 @@ motion of the 6-joint UR5 from its URDF (example-robot-data).
 """
 
 import math
+import os
 
 import numpy as np
 import pytest
@@ -14,7 +15,7 @@ from rclpy.node import Node
 from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
 from sensor_msgs.msg import JointState
 from stamped_messages import joint_state, stamp_ns
-from std_msgs.msg import Float64MultiArray
+from std_msgs.msg import Float64MultiArray, String
 
 from twolink_dynamics.bag.reader import read_messages
 from twolink_dynamics.config_paths import robot_file
@@ -24,6 +25,7 @@ from twolink_dynamics.model.robot_params import load_robot_params
 from twolink_dynamics.nodes.effort_controller import FEEDFORWARD_USED_TOPIC
 from twolink_dynamics.ros.collector import Collector
 from twolink_dynamics.ros.qos import STREAM_QOS
+from twolink_dynamics.ros.robot_model import ROBOT_DESCRIPTION_QOS
 from twolink_dynamics.sim.closed_loop import urdf_study
 from twolink_dynamics.tools import closed_loop_study, excitation_trajectory
 from twolink_dynamics.tools.closed_loop_ros import (paper_graph_arm, start_sim_graph,
@@ -192,7 +194,8 @@ def test_ur5_from_its_urdf_tracks_on_the_graph(ros_graph):
      "joint 'elbow'"),
     ('sim_arm', ['-p', f'robot_description_file:={UR5}', '-p', 'extra_payload_mass:=1.0',
                  '-p', 'payload_link:=gripper'], "payload_link 'gripper'"),
-    ('sim_arm', ['-p', 'robot_description_topic:=/robot_description'],
+    ('sim_arm', ['-p', f'robot_description_file:={UR5}',
+                 '-p', 'robot_description_topic:=/robot_description'],
      'robot_description_topic'),
     ('sim_arm', ['-p', 'extra_payload_offset:=[0.1]'], 'extra_payload_offset'),
 ])
@@ -313,3 +316,27 @@ def test_closed_loop_study_plays_an_excitation_on_the_urdf_arm(domain_id, tmp_pa
     assert len(errors) >= 0.9 * len(setpoints)
     assert np.all(np.abs(errors).max(axis=0) < 5.0), np.abs(errors).max(axis=0)
     assert all(len(m.effort) == 6 for m in states.values())
+
+
+@pytest.mark.ros
+def test_sim_arm_builds_its_arm_from_the_latched_robot_description(ros_graph):
+    """robot_description_topic: an unusable URDF is one error line; the next usable one runs."""
+    source = ros_graph.add(Node, 'robot_state_publisher')
+    publisher = source.create_publisher(String, 'robot_description', ROBOT_DESCRIPTION_QOS)
+    with open(UR5, encoding='utf-8') as stream:
+        publisher.publish(String(data=stream.read()))      # 6 joints: 2 frictions are wrong
+    states = ros_graph.add(Collector, {'/joint_states': JointState})
+    sim = ros_graph.start('sim_arm', '-p', 'robot_description_topic:=/robot_description',
+                          '-p', 'viscous_friction:=[0.1, 0.2]', '-p', 'real_time_factor:=0.0',
+                          '-p', 'lockstep:=false')
+    assert ros_graph.spin_until(lambda: '[robot_description]' in sim.output(), 60), \
+        sim.output()
+    assert "'viscous_friction'" in sim.output() and sim.poll() is None
+    assert states.count('/joint_states') == 0
+    with open(os.path.join(os.path.dirname(robot_file()), 'paper_arm.urdf'),
+              encoding='utf-8') as stream:
+        publisher.publish(String(data=stream.read()))      # the paper's arm: 2 joints
+    assert ros_graph.spin_until(lambda: states.count('/joint_states') >= 5, 60), sim.output()
+    message = states.messages['/joint_states'][-1]
+    assert list(message.name) == ['joint1', 'joint2'] and len(message.effort) == 2
+    assert 'simulating' in sim.output() and sim.poll() is None

@@ -2,9 +2,11 @@
 sim_arm: an arm simulated in MuJoCo from its URDF, on the ROS graph with its own /clock.
 
 The robot is chosen as for dynamics_node (:mod:`twolink_dynamics.ros.robot_model`):
-``robot_description_file`` or ``robot_description`` (a URDF; ``joint_names`` the simulated
-joints, the others welded at ``locked_positions``), or none of them: the paper's arm from the
-robot parameters, built from the URDF write_urdf generates. Per-joint parameters (initial
+``robot_description_file``, ``robot_description`` or ``robot_description_topic`` (a URDF;
+``joint_names`` the simulated joints, the others welded at ``locked_positions``; from the
+topic the arm is built, and the simulation starts, when the first usable URDF arrives), or
+none of them: the paper's arm from the robot parameters, built from the URDF write_urdf
+generates. Per-joint parameters (initial
 state, friction, armature) take one value per joint of ``joint_names``.
 
 The node owns simulated time. Each step advances it by exactly ``1 / rate`` (the time after
@@ -31,7 +33,7 @@ from ..model.urdf_model import RobotDescriptionError
 from ..ros.node_main import run_node
 from ..ros.params import declare_parameters, ParameterError, per_joint
 from ..ros.qos import STREAM_QOS
-from ..ros.robot_model import declare_robot_choice
+from ..ros.robot_model import RobotModelSource
 from ..ros.throttled_log import ThrottledLog
 from ..sim.mujoco_model import SimArm, SimOptions
 
@@ -54,47 +56,46 @@ class SimArmNode(Node):
         if self.get_parameter('use_sim_time').value:
             raise ParameterError("parameter 'use_sim_time' must be false: sim_arm publishes "
                                  '/clock itself')
-        parameters = declare_parameters(self)
-        choice = declare_robot_choice(self)
-        if choice.model is None:
-            raise ParameterError('sim_arm builds its MuJoCo model at start: give '
-                                 'robot_description_file or robot_description, not '
-                                 'robot_description_topic')
-        model = choice.model
+        self.parameters = declare_parameters(self)
+        self.source = RobotModelSource(self)
+        self.rate = self.parameters['rate']
+        self.real_time_factor = self.parameters['real_time_factor']
+        self.command_type = self.parameters['command_type']
+        self.command_timeout = self.parameters['command_timeout']
+        self.wait_for_command = self.parameters['wait_for_command']
+        self.lockstep = self.parameters['lockstep']
+        self.lockstep_timeout = self.parameters['lockstep_timeout']
+        self.executor_kind = self.parameters['executor']
+        self.step_ns = int(round(1e9 / self.rate))
+        self.errors = ThrottledLog(self.get_logger(), self.parameters['error_log_period'])
+        self.arm = None
+        # The arm is built now from a file or string, or once the URDF comes on
+        # robot_description_topic (then a URDF MuJoCo cannot build is logged, and it waits on).
+        self.source.start(self.build)
+
+    def build(self, model):
+        """Build the MuJoCo arm of ``model`` and start stepping; ParameterError if it cannot."""
+        parameters = self.parameters
         self.joint_names = list(model.joint_names)
         n = len(self.joint_names)
-        self.rate = parameters['rate']
-        self.real_time_factor = parameters['real_time_factor']
         q0, qd0, viscous, coulomb, armature = (per_joint(parameters, name, n) for name in (
             'initial_positions', 'initial_velocities', 'viscous_friction', 'coulomb_friction',
             'armature'))
-        extra_mass = parameters['extra_payload_mass']
-        payload_link = parameters['payload_link']
-        extra_offset = parameters['extra_payload_offset']
-        mass_scale = parameters['mass_scale']
         noise = [parameters['position_noise'], parameters['velocity_noise']]
-        seed = parameters['noise_seed']
-        integrator = parameters['integrator']
-        self.command_type = parameters['command_type']
-        command_topic = parameters['command_topic']
-        self.command_timeout = parameters['command_timeout']
-        self.wait_for_command = parameters['wait_for_command']
-        self.lockstep = parameters['lockstep']
-        self.lockstep_timeout = parameters['lockstep_timeout']
-        log_period = parameters['error_log_period']
-        self.executor_kind = parameters['executor']
         options = SimOptions(viscous_friction=viscous, coulomb_friction=coulomb,
-                             armature=armature, extra_payload_mass=float(extra_mass),
-                             extra_payload_offset=tuple(extra_offset or ()),
-                             payload_link=payload_link, mass_scale=float(mass_scale),
-                             timestep=1.0 / self.rate, integrator=integrator)
+                             armature=armature,
+                             extra_payload_mass=float(parameters['extra_payload_mass']),
+                             extra_payload_offset=tuple(parameters['extra_payload_offset'] or ()),
+                             payload_link=parameters['payload_link'],
+                             mass_scale=float(parameters['mass_scale']),
+                             timestep=1.0 / self.rate, integrator=parameters['integrator'])
+        text = self.source.received_text if self.source.subscription else self.urdf_text()
         try:
-            self.arm = SimArm(model, options, q0=q0, qd0=qd0, noise_std=noise, seed=seed,
-                              urdf_text=self.urdf_text())
+            arm = SimArm(model, options, q0=q0, qd0=qd0, noise_std=noise,
+                         seed=parameters['noise_seed'], urdf_text=text)
         except (RobotDescriptionError, ValueError) as exc:
             raise ParameterError(f'cannot build the MuJoCo model: {exc}') from None
-        self.step_ns = int(round(1e9 / self.rate))
-        self.errors = ThrottledLog(self.get_logger(), log_period)
+        self.arm = arm
         self.zero = (0.0,) * n
         self.command = self.zero
         self.command_step = None
@@ -110,6 +111,7 @@ class SimArmNode(Node):
         self.steady = Clock(clock_type=ClockType.STEADY_TIME)
         self.clock_publisher = self.create_publisher(ClockMsg, '/clock', CLOCK_QOS)
         self.state_publisher = self.create_publisher(JointState, '/joint_states', STREAM_QOS)
+        command_topic = parameters['command_topic']
         if self.command_type == 'joint_state':
             self.subscription = self.create_subscription(
                 JointState, command_topic, self.on_joint_state_command, STREAM_QOS)

@@ -114,6 +114,8 @@ class RobotModelSource:
         self.choice = declare_robot_choice(node)
         self.error = ''
         self.subscription = None
+        #: The URDF text last received on the topic (while ``on_model`` runs: the one it gets).
+        self.received_text = None
         self._text = None
         self._on_model = None
 
@@ -134,6 +136,7 @@ class RobotModelSource:
                     'a new robot_description arrived; it is not used: restart the node to '
                     'compute with it')
             return
+        self.received_text = msg.data
         try:
             self._on_model(urdf_model(self.node, self.choice, text=msg.data))
         except ParameterError as exc:
