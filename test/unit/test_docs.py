@@ -20,3 +20,13 @@ def test_every_relative_link_points_at_a_file(page):
     targets = [t for t in LINK.findall(text) if '://' not in t and not t.startswith('mailto:')]
     missing = [t for t in targets if not (page.parent / t).exists()]
     assert not missing, f'{page.relative_to(ROOT)} links to missing {missing}'
+
+
+def test_the_readmes_closed_loop_table_is_the_one_the_command_wrote():
+    """README's UR5 table is copied from docs/closed_loop_ur5.md (closed_loop_study wrote it)."""
+    def table(path):
+        return [line for line in path.read_text(encoding='utf-8').splitlines()
+                if line.startswith('| ') and 'joint' in line]
+    written = table(ROOT / 'docs' / 'closed_loop_ur5.md')
+    readme = table(ROOT / 'README.md')
+    assert len(written) == 7 and all(line in readme for line in written)
