@@ -23,7 +23,7 @@ def test_every_relative_link_points_at_a_file(page):
 
 
 def test_the_readmes_closed_loop_table_is_the_one_the_command_wrote():
-    """README's UR5 table is copied from docs/closed_loop_ur5.md (closed_loop_study wrote it)."""
+    """The UR5 table in README is docs/closed_loop_ur5.md's, which closed_loop_study wrote."""
     def table(path):
         return [line for line in path.read_text(encoding='utf-8').splitlines()
                 if line.startswith('| ') and 'joint' in line]

@@ -6,10 +6,11 @@ own O(n) recursion, a MuJoCo simulation of the arm (its own URDF parser) with fr
 a payload the model does not know, and the closed loop of closed_loop_study.
 """
 
-from identification_arm import (closed_loop_rms, COULOMB, excitation, generic_arm_text,
-                                identify_recording, messy_bag, MIN_SPEED, one_period, SENSOR_NOISE,
-                                SIGNIFICANT_SHARE, simulate_excitation, true_parameters,
-                                VISCOUS)
+from identification_arm import (CLOSED_LOOP_MOTION, closed_loop_rms, COULOMB, excitation,
+                                generic_arm_text, identify_recording, messy_bag, MIN_SPEED,
+                                one_period, PAYLOAD_LINK, PAYLOAD_MASS, PAYLOAD_OFFSET,
+                                SENSOR_NOISE, SIGNIFICANT_SHARE, simulate_excitation,
+                                true_parameters, VISCOUS)
 import numpy as np
 import pinocchio as pin
 import pytest
@@ -20,7 +21,7 @@ from twolink_dynamics.analysis.urdf_identification import (base_parameter_set, f
                                                            random_states, regressor)
 from twolink_dynamics.model.urdf_audit import audit_urdf
 from twolink_dynamics.model.urdf_model import UrdfChainModel
-from twolink_dynamics.tools import compare_measured
+from twolink_dynamics.tools import closed_loop_study, compare_measured
 from urdf_references import robot_path
 
 
@@ -135,3 +136,22 @@ def test_compare_measured_identifies_a_messy_recording_and_the_urdf_tracks_bette
     errors = closed_loop_rms(text, model, identified)
     assert np.sqrt(np.sum(errors['identified'] ** 2)) < np.sqrt(np.sum(errors['nominal'] ** 2))
     assert np.all(errors['identified'][1:3] < 0.6 * errors['nominal'][1:3])   # the payload
+
+    # The same through closed_loop_study --feedforward-description (its plant: MuJoCo's own
+    # joint friction), the identified URDF's feedforward against the nominal one.
+    motion = CLOSED_LOOP_MOTION
+    inertia = np.diag(model.mass_matrix(motion.start))
+    words = ['--robot-description', str(nominal), '--feedforward-description', str(out),
+             '--start', *map(str, motion.start), '--goal', *map(str, motion.goal),
+             '--duration', str(motion.duration), '--kp', *map(str, 100.0 * inertia),
+             '--kd', *map(str, 20.0 * inertia), '--viscous', *map(str, VISCOUS),
+             '--coulomb', *map(str, COULOMB), '--payload-mass', str(PAYLOAD_MASS),
+             '--payload-link', PAYLOAD_LINK, '--payload-offset', *map(str, PAYLOAD_OFFSET)]
+    assert closed_loop_study.main(words) == 0
+    printed = capsys.readouterr().out
+    compared = printed[printed.index('The feedforward of identified.urdf'):].splitlines()
+    rows = [line.split('|')[2:4] for line in compared if line.startswith('| ')
+            and line.split('|')[1].strip() in model.joint_names]
+    own, given = np.array(rows, dtype=float).T
+    assert len(own) == 6 and np.sum(given ** 2) < np.sum(own ** 2)
+    assert np.all(given[1:3] < 0.6 * own[1:3])      # shoulder and elbow carry the payload

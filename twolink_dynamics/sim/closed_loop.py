@@ -205,13 +205,18 @@ def urdf_study(path, joint_names=None, start=None, goal=None, duration=DEFAULT_D
 
 
 def run_urdf(study: UrdfStudy, use_feedforward=True, options=None, kp=None,
-             kd=None) -> CaseResult:
-    """Run the study's motion on its arm (``options`` default: the study's)."""
+             kd=None, feedforward=None) -> CaseResult:
+    """
+    Run the study's motion on its arm (``options`` default: the study's).
+
+    ``feedforward``: the DynamicsModel whose TOTAL the controller adds (default: the study's
+    own model, the URDF the arm is built from), e.g. an identified URDF's.
+    """
     options = study.options if options is None else options
     arm = SimArm(study.model, options, q0=study.motion.start, urdf_text=study.text)
-    return run_motion(study.model.robot_name or 'urdf', study.motion, study.model, arm,
-                      study.kp if kp is None else kp, study.kd if kd is None else kd,
-                      use_feedforward)
+    return run_motion(study.model.robot_name or 'urdf', study.motion,
+                      feedforward or study.model, arm, study.kp if kp is None else kp,
+                      study.kd if kd is None else kd, use_feedforward)
 
 
 def _deg(values):
@@ -279,6 +284,21 @@ def urdf_table(study: UrdfStudy):
         lines.append(f'| {name} | {rms_pd:.4f} | {rms_ff:.4f} | {peak_pd:.4f} | {peak_ff:.4f} '
                      f'| {factor} |')
     return lines, (pd, ff)
+
+
+def feedforward_table(study: UrdfStudy, other, label: str):
+    """Compare PD + the study model's feedforward with PD + ``other``'s; (lines, runs)."""
+    if tuple(other.joint_names) != tuple(study.model.joint_names):
+        raise ValueError(f'the feedforward model {label!r} computes {list(other.joint_names)},'
+                         f' the arm moves {list(study.model.joint_names)}')
+    own = run_urdf(study)
+    given = run_urdf(study, feedforward=other)
+    lines = [f'| joint | RMS PD+FF [deg] | RMS PD+FF of {label} [deg] | peak PD+FF [deg] | '
+             f'peak PD+FF of {label} [deg] |', '|---|---|---|---|---|']
+    for j, name in enumerate(study.model.joint_names):
+        values = _deg((own.rms[j], given.rms[j], own.peak[j], given.peak[j]))
+        lines.append(f'| {name} | ' + ' | '.join(f'{v:.4f}' for v in values) + ' |')
+    return lines, (own, given)
 
 
 def urdf_conditions(study: UrdfStudy, gains_note='') -> str:

@@ -30,12 +30,13 @@ from ..config_paths import robot_file
 from ..model.fourier_trajectory import load_fourier_trajectory, PlayedExcitation
 from ..model.paper_cases import PAPER_CASES
 from ..model.robot_params import load_robot_params, RobotParamsError
-from ..model.urdf_model import RobotDescriptionError
+from ..model.urdf_model import RobotDescriptionError, UrdfChainModel
 from ..sim.closed_loop import (closed_loop_table, DEFAULT_BANDWIDTH, DEFAULT_COULOMB,
                                DEFAULT_DURATION, DEFAULT_KD, DEFAULT_KP,
                                DEFAULT_PAYLOAD_FRACTION, DEFAULT_URDF_PAYLOAD,
-                               DEFAULT_VISCOUS, open_loop_table, per_joint, reduction_summary,
-                               study_options, urdf_conditions, urdf_study, urdf_table)
+                               DEFAULT_VISCOUS, feedforward_table, open_loop_table, per_joint,
+                               reduction_summary, study_options, urdf_conditions, urdf_study,
+                               urdf_table)
 
 
 def parse_args(argv):
@@ -85,6 +86,9 @@ def parse_args(argv):
     parser.add_argument('--ros', metavar='CASE', default=None,
                         help="run CASE (URDF: 'motion') through the ROS graph and record a bag "
                         'instead')
+    parser.add_argument('--feedforward-description', metavar='URDF', default=None,
+                        help='URDF, offline: also run PD + the feedforward of this URDF (e.g. '
+                        'an identified one) on the same arm and compare it with the own')
     parser.add_argument('--excitation', metavar='FILE', default=None,
                         help='URDF with --ros motion: play this excitation (the YAML of '
                         'excitation_trajectory) instead of the bang-bang motion')
@@ -107,8 +111,10 @@ def parse_args(argv):
                          'starts where the excitation does: give no --start or --goal')
         if args.excitation_periods < 1:
             parser.error(f'--excitation-periods must be >= 1, got {args.excitation_periods}')
-    elif args.excitation:
-        parser.error('--excitation needs --robot-description URDF (and --ros motion)')
+        if args.feedforward_description and args.ros:
+            parser.error('--feedforward-description compares offline: give no --ros')
+    elif args.excitation or args.feedforward_description:
+        parser.error('--excitation and --feedforward-description need --robot-description URDF')
     else:
         for case in args.cases + ([args.ros] if args.ros else []):
             if case not in PAPER_CASES:
@@ -206,10 +212,23 @@ def urdf_main(args, argv):
     print(f'Closed loop, PD + feedforward against PD alone. {conditions}\n')
     lines, _ = urdf_table(study)
     print('\n'.join(lines))
+    sections = [f'## {study.model.robot_name}: PD + feedforward against PD alone', conditions,
+                '\n'.join(lines)]
+    if args.feedforward_description:
+        label = os.path.basename(args.feedforward_description)
+        try:
+            other = UrdfChainModel.from_urdf_file(args.feedforward_description,
+                                                  list(study.model.joint_names))
+            compared, _ = feedforward_table(study, other, label)
+        except (RobotDescriptionError, ValueError, OSError) as exc:
+            print(f'closed_loop_study: {exc}', file=sys.stderr)
+            return 2
+        title = f'The feedforward of {label} against that of {study.model.robot_name}'
+        print(f'\n{title}, on the same arm, motion and gains\n')
+        print('\n'.join(compared))
+        sections += [f'## {title}', '\n'.join(compared)]
     if args.write_table:
-        write_table(args.write_table, argv, [
-            f'## {study.model.robot_name}: PD + feedforward against PD alone',
-            conditions, '\n'.join(lines)])
+        write_table(args.write_table, argv, sections)
     return 0
 
 
