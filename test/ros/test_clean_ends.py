@@ -251,9 +251,9 @@ def test_a_killed_recorder_leaves_a_bag_marked_partial(ros_graph, tmp_path):
 @pytest.mark.ros
 def test_a_second_run_case_on_the_domain_is_refused(start_run_case):
     """Two run_case on one domain: the second names the domain and ends its nodes."""
-    first = start_run_case('fig22', 'fig36')
+    first = start_run_case()        # every case: it is still running when the second starts
     first.wait_for_nodes(NODE_MODULES)
-    assert wait_until(lambda: (first.bags / 'fig22' / 'metadata.yaml').exists()
+    assert wait_until(lambda: (first.bags / 'fig05' / 'metadata.yaml').exists()
                       or first.process.poll() is not None, 90.0), first.output()
     second = start_run_case('fig36')
     children = second.wait_for_nodes(NODE_MODULES)

@@ -265,17 +265,27 @@ class BagRecorder(Node):
             self.received.get(t, 0) >= self.expected_samples for t in counted)
 
     def drain(self):
-        """Take what has arrived: until every expected sample is in, or nothing comes."""
+        """
+        Take what has arrived: until every expected sample is in, or nothing comes.
+
+        With ``expected_samples`` it waits for them (at most SPLIT_DRAIN_LIMIT) even through
+        a quiet spell: a reliable writer resends what a late-matched reader missed only at
+        its next heartbeat (Fast DDS: every 3 s).
+        """
         quiet_since = time.monotonic()
         deadline = quiet_since + SPLIT_DRAIN_LIMIT
         while True:
             if self.take_queued():
                 quiet_since = time.monotonic()
             now = time.monotonic()
-            if (self.expected_reached() or now - quiet_since >= SPLIT_QUIET_PERIOD
-                    or now >= deadline):
+            if self.expected_reached() or now >= deadline or (
+                    not self.expected_samples and now - quiet_since >= SPLIT_QUIET_PERIOD):
                 return
             time.sleep(0.005)
+
+    def drained(self):
+        """Tell whether nothing more is awaited: no expected_samples, or all of them in."""
+        return not self.expected_samples or self.expected_reached()
 
     def on_split_bag(self, _request, response):
         """Close the current bag (with its verdict) and go on recording into ``output``."""

@@ -120,7 +120,8 @@ def run_draining_node(node_class, args=None, quiet_period=0.3):
 
     Messages the middleware has accepted (and acknowledged) but whose callbacks have not run
     yet are processed before ``node.close()``: the executor spins until ``node.activity()``
-    stops changing for ``quiet_period`` seconds (at most 5 s).
+    stops changing for ``quiet_period`` seconds and ``node.drained()`` (if it has one) holds,
+    at most 5 s: a node that knows more must come waits for the writers' resends.
     """
     if not _init(node_class, args, signal_handler_options=SignalHandlerOptions.NO):
         return 2
@@ -136,7 +137,9 @@ def run_draining_node(node_class, args=None, quiet_period=0.3):
             executor.spin_once(timeout_sec=0.1)
         last, quiet_since = node.activity(), time.monotonic()
         deadline = quiet_since + 5.0
-        while time.monotonic() - quiet_since < quiet_period and time.monotonic() < deadline:
+        drained = getattr(node, 'drained', lambda: True)
+        while ((time.monotonic() - quiet_since < quiet_period or not drained())
+               and time.monotonic() < deadline):
             executor.spin_once(timeout_sec=0.05)
             if node.activity() != last:
                 last, quiet_since = node.activity(), time.monotonic()

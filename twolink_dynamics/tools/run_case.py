@@ -59,6 +59,8 @@ SETTLE_PERIOD = 0.1
 FEEDFORWARD_LAG = 10.0
 #: How long [s] a service of the graph may take to answer.
 SERVICE_TIMEOUT = 15.0
+#: [s] How long a failure waits for discovery to show another graph's nodes (2-3 s here).
+DISCOVERY_WAIT = 6.0
 #: Values of the motion parameters a params file does not give (an empty array: not given).
 MOTION_DEFAULTS = {'case': '', 'start_positions': [], 'goal_positions': [], 'duration': 0.0,
                    'average_speed': 0.0, 'peak_speed': 0.0}
@@ -287,6 +289,16 @@ class CaseGraph:
         return (f' ROS domain {self.domain_id} has {listed} (a second run_case or node '
                 'graph there?): give each run a domain of its own (--domain-id).')
 
+    def rivals_after_discovery(self, timeout=DISCOVERY_WAIT):
+        """Return :meth:`rivals`, waiting up to ``timeout`` s for discovery to show them."""
+        found = ['']
+
+        def seen():
+            found[0] = self.rivals()
+            return bool(found[0])
+        self.spin_until(seen, timeout)
+        return found[0]
+
     def check_rivals(self, case):
         rivals = self.rivals()
         if rivals:
@@ -356,12 +368,26 @@ class CaseGraph:
         self.collector.clear()
         answer = self.call(self.clients['start_motion'], Trigger.Request(), spec.case)
         if not answer.success:
+            # Our trajectory_node is idle here: a refusal may come from another graph's node
+            # of that name, which discovery may not have shown yet (run_next says so).
             raise RunError(f'{spec.case}: trajectory_node did not start the motion: '
-                           f'{answer.message}')
+                           f'{answer.message}.')
         self.begun = index
 
     def run_next(self, progress=None):
         """Run the next case; return its CaseRun once every check has passed."""
+        try:
+            return self._run_next(progress)
+        except RunError as exc:
+            # Whatever failed, a second graph on the domain is the likeliest cause: say so.
+            if 'ROS domain' in str(exc) or self.collector is None:
+                raise
+            rivals = self.rivals_after_discovery()
+            if not rivals:
+                raise
+            raise RunError(f'{exc}{rivals}') from None
+
+    def _run_next(self, progress):
         spec = self.specs[self.index]
         following = self.specs[self.index + 1] if self.index + 1 < len(self.specs) else None
         case = spec.case
@@ -401,10 +427,13 @@ class CaseGraph:
         if following is None:
             self.check_diagnostics(case)
             if self.record:
-                codes = self.graph.stop_all()
-                if codes.get('bag_recorder') != 0:
-                    raise RunError(f'{case}: bag_recorder failed (exit '
-                                   f'{codes.get("bag_recorder")}):\n'
+                # The recorder first, while the writers live: a reader that lags (the
+                # recorder's Python callbacks at 1 kHz) gets the tail only from writers that
+                # still exist; it waits for its expected samples before it closes the bag.
+                code = self.processes['bag_recorder'].stop()
+                self.graph.stop_all()
+                if code != 0:
+                    raise RunError(f'{case}: bag_recorder failed (exit {code}):\n'
                                    f'{self.processes["bag_recorder"].output()}')
         else:
             if self.record:
