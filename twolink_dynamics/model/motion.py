@@ -8,7 +8,7 @@ motion's params file, so both agree on the duration and so on the sample count N
 import math
 from typing import NamedTuple, Optional, Sequence
 
-from .bang_bang_profile import duration_from_speed
+from .bang_bang_profile import bang_bang_profile, duration_from_speed
 from .paper_cases import PAPER_CASES
 
 
@@ -22,6 +22,11 @@ class Motion(NamedTuple):
     start: list
     goal: list
     duration: float
+
+    def evaluate(self, t):
+        """Return q, qd, qdd (N, n) of eqs. (3.5)-(3.9) at the times ``t`` [s]."""
+        profile = bang_bang_profile(t, self.start, self.goal, self.duration)
+        return profile.q, profile.qd, profile.qdd
 
 
 def resolve_motion(case: str, start: Optional[Sequence[float]],

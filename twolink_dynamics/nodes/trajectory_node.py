@@ -22,7 +22,7 @@ from sensor_msgs.msg import JointState
 from std_srvs.srv import Trigger
 from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
 
-from ..model.bang_bang_profile import bang_bang_profile, sample_count
+from ..model.bang_bang_profile import sample_count
 from ..model.fourier_trajectory import load_fourier_trajectory, PlayedExcitation
 from ..model.motion import MotionError, resolve_motion
 from ..parameter_schema import node_schema
@@ -33,8 +33,7 @@ from ..ros.stamps import ns_to_time
 
 #: The parameters that describe a motion; with motion_service they can change between motions.
 MOTION_PARAMETERS = ('excitation_file', 'excitation_periods', 'case', 'start_positions',
-                     'goal_positions', 'duration', 'average_speed',
-                     'peak_speed')
+                     'goal_positions', 'duration', 'average_speed', 'peak_speed')
 
 
 class TrajectoryNode(Node):
@@ -134,11 +133,7 @@ class TrajectoryNode(Node):
 
     def profile(self, offsets):
         """Return q, qd, qdd (N, n) at the offsets [ns] from the start of the motion."""
-        times = [o * 1e-9 for o in offsets]
-        if isinstance(self.motion, PlayedExcitation):
-            return self.motion.evaluate(times)
-        motion = bang_bang_profile(times, self.start, self.goal, self.duration)
-        return motion.q, motion.qd, motion.qdd
+        return self.motion.evaluate([o * 1e-9 for o in offsets])
 
     def motion_text(self):
         """Describe the motion in one line for the log and the service's answer."""

@@ -22,7 +22,6 @@ import numpy as np
 
 from .mujoco_model import SimArm, SimOptions, simulate
 from ..control.pd_feedforward import EffortController, joint_vector
-from ..model.bang_bang_profile import bang_bang_profile
 from ..model.dynamics_model import DynamicsModel, PaperArmModel
 from ..model.motion import Motion
 from ..model.paper_cases import PAPER_CASES
@@ -66,10 +65,10 @@ class UrdfStudy(NamedTuple):
 
 
 def motion_reference(motion: Motion):
-    """Return ``reference(t) -> (q, qd, qdd)`` of a bang-bang motion."""
+    """Return ``reference(t) -> (q, qd, qdd)`` of a motion (bang-bang or a PlayedExcitation)."""
     def reference(t):
-        profile = bang_bang_profile([t], motion.start, motion.goal, motion.duration)
-        return profile.q[0], profile.qd[0], profile.qdd[0]
+        q, qd, qdd = motion.evaluate([t])
+        return q[0], qd[0], qdd[0]
     return reference
 
 
