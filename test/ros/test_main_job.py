@@ -28,6 +28,7 @@ from twolink_dynamics.model.bang_bang_profile import bang_bang_profile
 from twolink_dynamics.model.paper_cases import PAPER_CASES
 from twolink_dynamics.ros.collector import Collector
 from twolink_dynamics.ros.parameter_sources import read_params_file
+from twolink_dynamics.ros.server_handshake import ServerHandshake
 from twolink_dynamics.tools.run_case import case_spec, CaseGraph
 
 PARAMETERS_KEY = 'twolink_dynamics.parameters'
@@ -43,9 +44,11 @@ class Services:
         self.trigger = node.create_client(Trigger, f'/{node_name}/{trigger}')
         self.parameters = node.create_client(SetParametersAtomically,
                                              f'/{node_name}/set_parameters_atomically')
+        self.handshake = ServerHandshake(node, [node_name])
 
     def ready(self):
-        return self.trigger.service_is_ready() and self.parameters.service_is_ready()
+        return (self.trigger.service_is_ready() and self.parameters.service_is_ready()
+                and self.handshake.done())
 
     def _call(self, client, request):
         future = client.call_async(request)
@@ -152,7 +155,9 @@ def test_motion_parameters_are_fixed_without_the_service(ros_graph):
     client = ros_graph.add(Node, 'parameter_client')
     parameters = client.create_client(SetParametersAtomically,
                                       '/trajectory_node/set_parameters_atomically')
-    assert ros_graph.spin_until(parameters.service_is_ready, 30.0), process.output()
+    handshake = ServerHandshake(client, ['trajectory_node'])
+    assert ros_graph.spin_until(lambda: parameters.service_is_ready() and handshake.done(),
+                                30.0), process.output()
     future = parameters.call_async(SetParametersAtomically.Request(
         parameters=[Parameter('case', value='fig05').to_parameter_msg()]))
     assert ros_graph.spin_until(future.done, 30.0)

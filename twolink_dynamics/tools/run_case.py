@@ -42,6 +42,7 @@ from ..ros.node_main import EXECUTORS
 from ..ros.parameter_sources import (
     ParameterSourceError, read_params_file, requested_parameters)
 from ..ros.processes import Interrupted, stop_on_signals
+from ..ros.server_handshake import ServerHandshake
 from ..ros.stamps import stamp_to_ns
 
 # The bag, URDF and collector modules (numba, pinocchio, rosbags) are imported where they
@@ -254,16 +255,22 @@ class CaseGraph:
         ready = {'trajectory_node': READY_LINES['trajectory_node']}
         if self.record:
             ready['bag_recorder'] = READY_LINES['bag_recorder']
+        # Created after the clients: once it is done, the servers have matched them too.
+        handshake = ServerHandshake(node, list(ready))
 
         def up():
             self.check_processes(first.case)
             return (all(line in self.processes[name].output() for name, line in ready.items())
                     and node.publishers_matched(self.feedforward_topics + list(SETPOINT_TOPICS))
                     and (not self.record or _recorder_subscribed(node, DEFAULT_TOPICS))
-                    and all(c.service_is_ready() for c in self.clients.values()))
+                    and all(c.service_is_ready() for c in self.clients.values())
+                    and handshake.done())
         if not self.spin_until(up, self.timeout):
-            raise RunError(f'{first.case}: the nodes did not come up in {self.timeout} s '
-                           f'(see the logs in {log_dir}).{self.rivals()}')
+            unanswered = handshake.missing()
+            raise RunError(f'{first.case}: the nodes did not come up in {self.timeout} s'
+                           + (f' ({", ".join(unanswered)} did not answer get_parameters)'
+                              if unanswered else '')
+                           + f' (see the logs in {log_dir}).{self.rivals()}')
 
     def close(self):
         """End every process and the collector (also on errors and signals)."""
