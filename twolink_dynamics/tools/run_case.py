@@ -316,7 +316,10 @@ class CaseGraph:
         """Call a service of the graph; return its response (a node that dies fails it)."""
         future = client.call_async(request)
         if not self.spin_until(lambda: future.done() or self.poll_dead(), SERVICE_TIMEOUT):
-            raise RunError(f'{what}: no answer from {client.srv_name} in {SERVICE_TIMEOUT} s')
+            server = self.processes.get(client.srv_name.split('/')[1])
+            log = f'; its log ends:\n{server.output()[-2000:]}' if server is not None else ''
+            raise RunError(f'{what}: no answer from {client.srv_name} in {SERVICE_TIMEOUT} s'
+                           + log)
         if not future.done():
             self.check_processes(what)
         return future.result()
