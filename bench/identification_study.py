@@ -3,9 +3,9 @@ Identify the simulated 6-joint arm; write docs/results/identification.md and its
 
     python bench/identification_study.py [--output docs/results/identification.md]
 
-The arm of test/identification_arm.py (the UR5 with generic inertials) runs the excitation
-trajectory in MuJoCo with friction and a 1 kg payload the model does not know, three times
-(30 s). Accuracy: the recording at 1 kHz is identified clean and with sensor noise, and
+The arm of twolink_dynamics/sim/identification_experiment.py (the UR5 with generic
+inertials) runs the excitation trajectory in MuJoCo with friction and a 1 kg payload the
+model does not know, three times (30 s). Accuracy: the recording at 1 kHz is identified clean and with sensor noise, and
 every base parameter is compared with the simulated arm's. Real-world input: one period is
 written as a real driver might (jittered stamps, 3 % dropped, an extra joint, no velocity)
 and identified by compare_measured; the identified URDF's feedforward is then compared with
@@ -25,17 +25,15 @@ matplotlib.use('Agg')
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
-HERE = os.path.dirname(os.path.abspath(__file__))
-sys.path[:0] = [os.path.join(HERE, '..'), os.path.join(HERE, '..', 'test')]
-
-from identification_arm import (CLOSED_LOOP_MOTION, closed_loop_runs, COULOMB,  # noqa: E402
-                                generic_arm_text, identify_recording, MIN_SPEED, one_period,
-                                messy_bag, PAYLOAD_LINK, PAYLOAD_MASS, PAYLOAD_OFFSET,
-                                SENSOR_NOISE, SIGNIFICANT_SHARE, simulate_excitation,
-                                VISCOUS)
+sys.path[:0] = [os.path.join(os.path.dirname(os.path.abspath(__file__)), '..')]
 
 from twolink_dynamics.analysis.urdf_identification import base_parameter_set  # noqa: E402
 from twolink_dynamics.model.urdf_model import UrdfChainModel  # noqa: E402
+from twolink_dynamics.sim.identification_experiment import (  # noqa: E402
+    CLOSED_LOOP_MOTION, closed_loop_runs, COULOMB, generic_arm_text, identify_recording,
+    messy_bag, MIN_SPEED, one_period, PAYLOAD_LINK, PAYLOAD_MASS, PAYLOAD_OFFSET,
+    SENSOR_NOISE, SIGNIFICANT_SHARE, simulate_excitation, VISCOUS,
+)
 from twolink_dynamics.tools import compare_measured  # noqa: E402
 
 #: The two accuracy runs: label, sensor noise, Savitzky-Golay window [samples].
@@ -156,7 +154,7 @@ def main():
     lines = [
         '# Identification of a simulated 6-joint arm', '', 'Made by', '', '```bash',
         'python bench/identification_study.py', '```', '',
-        'Arm: example-robot-data\'s UR5 with generic inertials (test/identification_arm.py). '
+        'Arm: example-robot-data\'s UR5 with generic inertials (twolink_dynamics/sim/identification_experiment.py). '
         'Simulated in MuJoCo (RK4, 4 kHz, PD + nominal feedforward) along the excitation '
         f'trajectory (condition number {recording.condition_number:.3g}) three times (30 s), '
         f'with viscous friction {list(VISCOUS)} N m s/rad, Coulomb friction {list(COULOMB)} '

@@ -30,3 +30,13 @@ def robot_file(name='paper_robot') -> str:
 
 def case_file(case: str) -> str:
     return os.path.join(config_dir(), 'cases', f'{case}.yaml')
+
+
+def example_robot_data_dir():
+    """Return example-robot-data's robots folder when it is installed (pip), else None."""
+    import importlib.metadata
+    try:
+        distribution = importlib.metadata.distribution('example-robot-data')
+    except importlib.metadata.PackageNotFoundError:
+        return None
+    return str(distribution.locate_file('cmeel.prefix/share/example-robot-data/robots'))

@@ -17,10 +17,10 @@ ROSDEP_KEYS = {
 FROM_PIP = {'mujoco', 'rosbags', 'mcap', 'backports', 'compression', 'lz4'}
 
 
-def imported_top_level_modules():
-    """Return every non-standard top-level module imported under twolink_dynamics/."""
+def imported_top_level_modules(folder='twolink_dynamics'):
+    """Return every non-standard top-level module imported under ``folder``."""
     modules = set()
-    for path in (ROOT / 'twolink_dynamics').rglob('*.py'):
+    for path in (ROOT / folder).rglob('*.py'):
         for node in ast.walk(ast.parse(path.read_text(encoding='utf-8'))):
             if isinstance(node, ast.Import):
                 modules.update(alias.name.split('.')[0] for alias in node.names)
@@ -47,3 +47,10 @@ def test_pip_only_modules_are_in_requirements():
     requirements = (ROOT / 'requirements.txt').read_text(encoding='utf-8')
     for name in ('mujoco', 'rosbags', 'mcap', 'pin', 'numba'):
         assert f'\n{name}==' in requirements, name
+
+
+def test_bench_imports_nothing_from_test():
+    """bench/ runs on the package and installed libraries, never on test/'s helpers."""
+    test_modules = {path.stem for path in (ROOT / 'test').rglob('*.py')}
+    bench_modules = {path.stem for path in (ROOT / 'bench').glob('*.py')}
+    assert (imported_top_level_modules('bench') - bench_modules) & test_modules == set()

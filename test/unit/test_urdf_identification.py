@@ -6,11 +6,6 @@ own O(n) recursion, a MuJoCo simulation of the arm (its own URDF parser) with fr
 a payload the model does not know, and the closed loop of closed_loop_study.
 """
 
-from identification_arm import (CLOSED_LOOP_MOTION, closed_loop_rms, COULOMB, excitation,
-                                generic_arm_text, identify_recording, messy_bag, MIN_SPEED,
-                                one_period, PAYLOAD_LINK, PAYLOAD_MASS, PAYLOAD_OFFSET,
-                                SENSOR_NOISE, SIGNIFICANT_SHARE, simulate_excitation,
-                                true_parameters, VISCOUS)
 import numpy as np
 import pinocchio as pin
 import pytest
@@ -21,6 +16,12 @@ from twolink_dynamics.analysis.urdf_identification import (base_parameter_set, f
                                                            random_states, regressor)
 from twolink_dynamics.model.urdf_audit import audit_urdf
 from twolink_dynamics.model.urdf_model import UrdfChainModel
+from twolink_dynamics.sim.identification_experiment import (
+    CLOSED_LOOP_MOTION, closed_loop_rms, COULOMB, excitation, generic_arm_text,
+    identify_recording, messy_bag, MIN_SPEED, one_period, PAYLOAD_LINK, PAYLOAD_MASS,
+    PAYLOAD_OFFSET, SENSOR_NOISE, SIGNIFICANT_SHARE, simulate_excitation, true_parameters,
+    VISCOUS,
+)
 from twolink_dynamics.tools import closed_loop_study, compare_measured
 from urdf_references import robot_path
 

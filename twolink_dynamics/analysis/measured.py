@@ -18,7 +18,8 @@ from typing import NamedTuple, Optional
 import numpy as np
 
 from ..bag.reader import BagReader
-from ..bag.typestore import BagError
+from ..bag.typestore import BagError, message_class
+from ..bag.writer import BagWriter, qos_profiles_yaml
 from ..interface import joint_columns, JointOrderError, stamp_to_ns
 from ..model.torque_split import PARTS, torque_split
 
@@ -99,6 +100,31 @@ def load_joint_states(path, topic='/joint_states', joint_names=('joint1', 'joint
     return MeasuredData(np.array([r[0] for r in unique], dtype=np.int64),
                         np.array([r[1] for r in unique], dtype=float), qd,
                         np.array([r[3] for r in unique], dtype=float), tuple(notes))
+
+
+def write_joint_states(path, t, q, qd, effort, names, fields=('position', 'velocity', 'effort'),
+                       topic='/joint_states', start_ns=0) -> None:
+    """
+    Write a recording (arrays of shape (samples, joints)) as a JointState bag.
+
+    One message per sample; header stamp = bag time = ``start_ns`` + ``t`` [s].  ``fields``
+    left out are empty, as from a driver that publishes no velocity.  The QoS is what
+    ``ros2 bag record`` stores for a Fast DDS publisher.  An existing bag is replaced.
+    """
+    state, header, time = (message_class(f'{kind}/msg/{name}') for kind, name in (
+        ('sensor_msgs', 'JointState'), ('std_msgs', 'Header'), ('builtin_interfaces', 'Time')))
+    values = {'position': q, 'velocity': qd, 'effort': effort}
+    empty = np.zeros(0)
+    with BagWriter(path, overwrite=True) as writer:
+        writer.add_topic(topic, 'sensor_msgs/msg/JointState',
+                         qos_profiles_yaml(history='unknown', depth=0))
+        for k, seconds in enumerate(t):
+            stamp_ns = start_ns + int(round(seconds * 1e9))
+            stamp = time(sec=stamp_ns // 1_000_000_000, nanosec=stamp_ns % 1_000_000_000)
+            arrays = {f: np.ascontiguousarray(values[f][k], dtype=float) if f in fields
+                      else empty for f in values}
+            writer.write_message(topic, stamp_ns, state(header=header(stamp=stamp, frame_id=''),
+                                                        name=list(names), **arrays))
 
 
 def sampling_note(stamps_ns) -> str:

@@ -26,7 +26,7 @@ import shlex
 import sys
 import time
 
-from ..config_paths import robot_file
+from ..config_paths import example_robot_data_dir, robot_file
 from ..model.fourier_trajectory import load_fourier_trajectory, PlayedExcitation
 from ..model.paper_cases import PAPER_CASES
 from ..model.robot_params import load_robot_params, RobotParamsError
@@ -120,16 +120,6 @@ def parse_args(argv):
             if case not in PAPER_CASES:
                 parser.error(f'unknown case {case!r}; known: {", ".join(PAPER_CASES)}')
     return args
-
-
-def example_robot_data_dir():
-    """Return example-robot-data's robots folder when it is installed (pip), else None."""
-    import importlib.metadata
-    try:
-        distribution = importlib.metadata.distribution('example-robot-data')
-    except importlib.metadata.PackageNotFoundError:
-        return None
-    return str(distribution.locate_file('cmeel.prefix/share/example-robot-data/robots'))
 
 
 def command_text(argv) -> str:

@@ -1,29 +1,28 @@
 """
-Test helper: a 6-joint arm with generic inertials, and its simulated (MuJoCo) recordings.
+The simulated identification experiment: a 6-joint arm, friction, a payload, its recordings.
 
-The arm is example-robot-data's UR5 with every moving link's inertial made generic (mass,
-centre of mass off the axes, a full rotational inertia, all physically valid), so that no
-base parameter is zero by symmetry.  The simulated arm (twolink_dynamics.sim, MuJoCo reading
-the URDF) adds viscous and Coulomb friction and a point payload on the last link,
-and tracks an excitation trajectory with PD + the nominal feedforward.
+The arm is example-robot-data's UR5 (or any URDF) with every moving link's inertial made
+generic (mass, centre of mass off the axes, a full rotational inertia, all physically valid),
+so that no base parameter is zero by symmetry.  The simulated arm (MuJoCo reading the URDF)
+adds viscous and Coulomb friction and a point payload on the last link the model does not
+know, and tracks an excitation trajectory with PD + the nominal feedforward.  The tests and
+``bench/identification_study.py`` (docs/results/identification.md) identify its recordings.
 """
 
 from typing import NamedTuple
 import xml.etree.ElementTree as ElementTree
 
-from measured_bags import write_joint_states_bag
 import numpy as np
 import pinocchio as pin
 
-from twolink_dynamics.analysis.excitation import motion_limits, optimise_excitation
-from twolink_dynamics.analysis.measured import accelerations, load_joint_states
-from twolink_dynamics.analysis.urdf_identification import (base_parameter_set, fit_urdf,
-                                                           regressor)
-from twolink_dynamics.model.motion import Motion
-from twolink_dynamics.model.urdf_model import UrdfChainModel
-from twolink_dynamics.sim.closed_loop import run_motion
-from twolink_dynamics.sim.mujoco_model import SimArm, SimOptions
-from urdf_references import robot_path
+from .closed_loop import run_motion
+from .mujoco_model import SimArm, SimOptions
+from ..analysis.excitation import motion_limits, optimise_excitation
+from ..analysis.measured import accelerations, load_joint_states, write_joint_states
+from ..analysis.urdf_identification import base_parameter_set, fit_urdf, regressor
+from ..config_paths import example_robot_data_dir
+from ..model.motion import Motion
+from ..model.urdf_model import UrdfChainModel
 
 VISCOUS = (0.8, 1.0, 0.6, 0.3, 0.25, 0.2)
 COULOMB = (1.5, 2.0, 1.2, 0.5, 0.4, 0.3)
@@ -39,10 +38,25 @@ MIN_SPEED = 0.15
 SIGNIFICANT_SHARE = 0.05
 
 
-def generic_arm_text(seed=3) -> str:
-    """Return the UR5 URDF with generic inertials on every link that has mass."""
-    with open(robot_path('ur_description/urdf/ur5_robot.urdf'), encoding='utf-8') as stream:
-        root = ElementTree.fromstring(stream.read())
+#: The arm's URDF inside example-robot-data's robots folder.
+UR5_URDF = 'ur_description/urdf/ur5_robot.urdf'
+#: Header stamps of the written recordings start here (an epoch time, as a real arm's).
+RECORDING_START_NS = 1_700_000_000 * 1_000_000_000
+
+
+def ur5_text() -> str:
+    """Return example-robot-data's UR5 URDF (FileNotFoundError if it is not installed)."""
+    robots = example_robot_data_dir()
+    if robots is None:
+        raise FileNotFoundError("the experiment arm is example-robot-data's UR5: "
+                                'pip install example-robot-data')
+    with open(f'{robots}/{UR5_URDF}', encoding='utf-8') as stream:
+        return stream.read()
+
+
+def generic_arm_text(seed=3, urdf_text=None) -> str:
+    """Return ``urdf_text`` (default the UR5) with generic inertials on every link with mass."""
+    root = ElementTree.fromstring(ur5_text() if urdf_text is None else urdf_text)
     rng = np.random.default_rng(seed)
     for link in root.findall('link'):
         inertial = link.find('inertial')
@@ -157,8 +171,8 @@ def messy_bag(path, recording, model, rng):
     order = rng.permutation(len(names))
     values = [np.column_stack([x, np.zeros(len(x))])[:, order]
               for x in (recording.q[index], recording.qd[index], recording.effort[index])]
-    write_joint_states_bag(path, recording.t[index], *values, names=[names[i] for i in order],
-                           fields=('position', 'effort'))
+    write_joint_states(path, recording.t[index], *values, names=[names[i] for i in order],
+                       fields=('position', 'effort'), start_ns=RECORDING_START_NS)
 
 
 #: Sensor noise of the noisy recording (standard deviations): position [rad] (an encoder's),
@@ -187,7 +201,8 @@ def identify_recording(bag, model, base, recording, noise=None, window=41, seed=
     if noise is not None:
         rng = np.random.default_rng(seed)
         values = [x + rng.normal(0.0, sigma, x.shape) for x, sigma in zip(values, noise)]
-    write_joint_states_bag(bag, recording.t[every], *values, names=model.joint_names)
+    write_joint_states(bag, recording.t[every], *values, names=model.joint_names,
+                       start_ns=RECORDING_START_NS)
     data = load_joint_states(bag, joint_names=model.joint_names)
     qd, qdd = accelerations(data, 'savgol', window, 3)
     inner = slice(window // 2, -(window // 2))
