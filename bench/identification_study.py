@@ -5,11 +5,12 @@ Identify the simulated 6-joint arm; write docs/results/identification.md and its
 
 The arm of twolink_dynamics/sim/identification_experiment.py (the UR5 with generic
 inertials) runs the excitation trajectory in MuJoCo with friction and a 1 kg payload the
-model does not know, three times (30 s). Accuracy: the recording at 1 kHz is identified clean and with sensor noise, and
-every base parameter is compared with the simulated arm's. Real-world input: one period is
-written as a real driver might (jittered stamps, 3 % dropped, an extra joint, no velocity)
-and identified by compare_measured; the identified URDF's feedforward is then compared with
-the nominal one in closed_loop_study's controller. The figures go beside the output.
+model does not know, three times (30 s). Accuracy: the recording at 1 kHz is identified
+clean and with sensor noise, and every base parameter is compared with the simulated
+arm's. Real-world input: one period is written as a real driver might (jittered stamps,
+3 % dropped, an extra joint, no velocity) and identified by compare_measured; the
+identified URDF's feedforward is then compared with the nominal one in closed_loop_study's
+controller. The figures go beside the output.
 """
 
 import argparse
@@ -25,7 +26,8 @@ matplotlib.use('Agg')
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
-sys.path[:0] = [os.path.join(os.path.dirname(os.path.abspath(__file__)), '..')]
+HERE = os.path.dirname(os.path.abspath(__file__))
+sys.path[:0] = [os.path.join(HERE, '..')]
 
 from twolink_dynamics.analysis.urdf_identification import base_parameter_set  # noqa: E402
 from twolink_dynamics.model.urdf_model import UrdfChainModel  # noqa: E402
@@ -83,7 +85,7 @@ def accuracy_figure(fits, path):
     for bound, text in ((0.1, '0.1 %'), (2.0, '2 %')):
         axes.axhline(bound, color='gray', linestyle='--', linewidth=0.8)
         axes.text(axes.get_xlim()[0] * 1.2, bound * 1.1, text, color='gray')
-    axes.set_xlabel('torque share of the base parameter [% of a joint\'s RMS torque]')
+    axes.set_xlabel("torque share of the base parameter [% of a joint's RMS torque]")
     axes.set_ylabel('relative error [%]')
     axes.set_title('Identified base parameters of the simulated 6-joint arm')
     axes.legend()
@@ -154,7 +156,8 @@ def main():
     lines = [
         '# Identification of a simulated 6-joint arm', '', 'Made by', '', '```bash',
         'python bench/identification_study.py', '```', '',
-        'Arm: example-robot-data\'s UR5 with generic inertials (twolink_dynamics/sim/identification_experiment.py). '
+        "Arm: example-robot-data's UR5 with generic inertials "
+        '(twolink_dynamics/sim/identification_experiment.py). '
         'Simulated in MuJoCo (RK4, 4 kHz, PD + nominal feedforward) along the excitation '
         f'trajectory (condition number {recording.condition_number:.3g}) three times (30 s), '
         f'with viscous friction {list(VISCOUS)} N m s/rad, Coulomb friction {list(COULOMB)} '
@@ -165,28 +168,29 @@ def main():
         'Recorded at 1 kHz, clean and with sensor noise (standard deviations: position '
         f'{SENSOR_NOISE[0]:g} rad, velocity {SENSOR_NOISE[1]:g} rad/s, effort '
         f'{SENSOR_NOISE[2]:g} N m), accelerations by Savitzky-Golay (order 3) of the velocity, '
-        f'samples slower than {MIN_SPEED} rad/s left out of a joint\'s friction equation. '
-        'A base parameter\'s torque share is the RMS of its true torque over the RMS torque '
+        f"samples slower than {MIN_SPEED} rad/s left out of a joint's friction equation. "
+        "A base parameter's torque share is the RMS of its true torque over the RMS torque "
         'of a joint (the largest over the joints); a parameter that carries a small share '
         'moves the torque little, whatever its relative error. Tested in '
         '`test/unit/test_urdf_identification.py` (within 0.1 % clean and 2 % with noise, for '
         'the parameters with a share >= 5 % and for friction).', '',
         '![Relative error against torque share](identification_accuracy.png)', ''
     ] + accuracy_lines + [
-        '', '## A driver\'s recording through compare_measured', '',
+        '', "## A driver's recording through compare_measured", '',
         'One period recorded at 1 kHz with +-0.25 ms stamp jitter, 3 % of the samples '
         'dropped, an extra joint, names shuffled and no velocity; identified by:', '',
         '```bash',
         f'compare_measured <tmp>/recording --robot-description <tmp>/arm.urdf --window 61 '
         f'--polyorder 4 --min-speed {MIN_SPEED} --identify <tmp>/identified.urdf', '```', '',
         body.strip(), '', '## Closed loop: nominal against identified feedforward', '',
-        f'closed_loop_study\'s controller (run_motion), kp = 100 M_ii, kd = 20 M_ii at the '
+        f"closed_loop_study's controller (run_motion), kp = 100 M_ii, kd = 20 M_ii at the "
         f'start, bang-bang from {motion.start} to {motion.goal} rad in {motion.duration:g} s, '
         'on the arm with the payload and friction above, with the URDF compare_measured '
         'wrote. The identified feedforward carries the payload; what error is left with it '
         'follows the direction of motion: friction, which the feedforward does not compute '
-        '(the URDF keeps it in `<dynamics>`).', '', '![Tracking error, nominal and identified feedforward]'
-        '(closed_loop_identified.png)', ''] + rows
+        '(the URDF keeps it in `<dynamics>`).', '',
+        '![Tracking error, nominal and identified feedforward](closed_loop_identified.png)',
+        ''] + rows
     with open(args.output, 'w', encoding='utf-8') as stream:
         stream.write('\n'.join(lines) + '\n')
     print(f'wrote {args.output}')

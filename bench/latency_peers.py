@@ -13,6 +13,7 @@ import signal
 import sys
 import time
 
+from bench.peers import wait_to_start, write_result
 import numpy as np
 import rclpy
 from rclpy.executors import SingleThreadedExecutor
@@ -20,7 +21,6 @@ from rclpy.node import Node
 from rclpy.signals import SignalHandlerOptions
 from sensor_msgs.msg import JointState
 
-from bench.peers import wait_to_start, write_result
 from twolink_dynamics.ros.qos import STREAM_QOS
 
 

@@ -90,9 +90,10 @@ time is the sum of the cases' durations T ({len(args.cases)} cases).  Overhead p
 160 s (11 s of overhead per case: three processes started and discovered per case, and a
 1.2 s wait at the end of each).
 
-| run | wall [s] | motion [s] | wall / motion | bound 1.3 x motion + 8 [s] | overhead per case [s] | verdict | load before |
+| run | wall [s] | motion [s] | wall / motion | bound 1.3 x motion + 8 [s] \
+| overhead per case [s] | verdict | load before |
 |---|---|---|---|---|---|---|---|
-""" + '\n'.join(rows) + f"""
+""" + '\n'.join(rows) + """
 
 Per case (time from the case's start to its checks done; a case's motion begins while the
 bag of the one before is being checked):

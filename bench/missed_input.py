@@ -43,13 +43,13 @@ ROOT = os.path.dirname(HERE)
 if ROOT not in sys.path:
     sys.path.insert(0, ROOT)
 
+from bench.peers import machine_note, probe_on_domain  # noqa: E402
 from diagnostic_msgs.msg import DiagnosticArray  # noqa: E402
 from rclpy.duration import Duration as RclDuration  # noqa: E402
 from rclpy.node import Node  # noqa: E402
 from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy  # noqa: E402
 from sensor_msgs.msg import JointState  # noqa: E402
 
-from bench.peers import machine_note, probe_on_domain  # noqa: E402
 from twolink_dynamics.config_paths import robot_file  # noqa: E402
 from twolink_dynamics.ros.processes import (  # noqa: E402
     Interrupted, isolated_env, ProcessGroup, stop_on_signals, wait_until)

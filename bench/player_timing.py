@@ -3,11 +3,11 @@
 import os
 import time
 
+from bench.peers import finish
 import numpy as np
 from rclpy.serialization import serialize_message
 from sensor_msgs.msg import JointState
 
-from bench.peers import finish
 from twolink_dynamics.bag.writer import BagWriter
 from twolink_dynamics.ros.graph import NodeGraph
 

@@ -2,12 +2,12 @@
 
 import time
 
+from bench.peers import wait_to_start, write_result
 import rclpy
 from rclpy.node import Node
 from rclpy.signals import SignalHandlerOptions
 from sensor_msgs.msg import JointState
 
-from bench.peers import wait_to_start, write_result
 from twolink_dynamics.ros.qos import STREAM_QOS
 
 

@@ -45,7 +45,7 @@ def plain_pinocchio(path, joint_names):
 
 
 def baseline_split(model, q, qd, qdd):
-    """The n + 3 Pinocchio calls per sample, looped from Python: (5, samples, n)."""
+    """Return the split by n + 3 Pinocchio calls per sample, looped in Python: (5, samples, n)."""
     data = model.createData()
     free = pin.Model(model)
     free.gravity.linear = np.zeros(3)
@@ -145,8 +145,8 @@ def main(argv=None):
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[1])
     parser.add_argument('--samples', type=int, default=1_000_000)
     parser.add_argument('--baseline-samples', type=int, default=20_000)
-    parser.add_argument('--output', default=os.path.join(os.path.dirname(__file__),
-                                                          'URDF_RESULTS.md'))
+    parser.add_argument('--output',
+                        default=os.path.join(os.path.dirname(__file__), 'URDF_RESULTS.md'))
     args = parser.parse_args(argv)
     results = [measure(name, relative, joints, args.samples, args.baseline_samples)
                for name, (relative, joints) in ROBOTS.items()]

@@ -259,7 +259,10 @@ def test_a_second_run_case_on_the_domain_is_refused(start_run_case):
     children = second.wait_for_nodes(NODE_MODULES)
     assert second.process.wait(180) == 1, second.output()
     _out, err = second.output()
-    assert 'domain' in err and '2 nodes named' in err and 'Traceback' not in err, err
+    # Refused at the start once discovery shows the first graph's nodes, or, when discovery
+    # shows them only later, failed by dynamics_node's count of a second input publisher.
+    assert 'domain' in err and 'Traceback' not in err, err
+    assert '2 nodes named' in err or 'A second publisher of its input' in err, err
     assert wait_until(lambda: not any(alive(pid) for pid in children), 60.0)
     # The first run either ends clean or fails saying why; it never hangs or crashes.
     code = first.process.wait(180)

@@ -1,4 +1,4 @@
-"""ament_flake8 over the package, as colcon test runs it on a Jazzy install."""
+"""ament_flake8 over the package and bench/, as colcon test runs it on a Jazzy install."""
 
 from ament_flake8.main import main_with_errors
 import pytest
@@ -7,5 +7,5 @@ import pytest
 @pytest.mark.flake8
 @pytest.mark.linter
 def test_flake8():
-    rc, errors = main_with_errors(argv=['setup.py', 'twolink_dynamics', 'test'])
+    rc, errors = main_with_errors(argv=['setup.py', 'twolink_dynamics', 'test', 'bench'])
     assert rc == 0, f'Found {len(errors)} code style errors / warnings:\n' + '\n'.join(errors)
