@@ -250,22 +250,27 @@ def test_a_killed_recorder_leaves_a_bag_marked_partial(ros_graph, tmp_path):
 
 @pytest.mark.ros
 def test_a_second_run_case_on_the_domain_is_refused(start_run_case):
-    """Two run_case on one domain: the second names the domain and ends its nodes."""
+    """
+    Two run_case on one domain: one of them fails naming the domain; neither hangs or crashes.
+
+    Which one fails is a race of discovery: the second refuses to start once it sees the
+    first graph's nodes, or either one's dynamics_node counts two publishers on its input
+    and rejects their samples, which fails that run.  A run that ends 0 has checked every
+    sample of its bags.
+    """
     first = start_run_case()        # every case: it is still running when the second starts
     first.wait_for_nodes(NODE_MODULES)
     assert wait_until(lambda: (first.bags / 'fig05' / 'metadata.yaml').exists()
                       or first.process.poll() is not None, 90.0), first.output()
     second = start_run_case('fig36')
     children = second.wait_for_nodes(NODE_MODULES)
-    assert second.process.wait(180) == 1, second.output()
-    _out, err = second.output()
-    # Refused at the start once discovery shows the first graph's nodes, or, when discovery
-    # shows them only later, failed by dynamics_node's count of a second input publisher.
-    assert 'domain' in err and 'Traceback' not in err, err
-    assert '2 nodes named' in err or 'A second publisher of its input' in err, err
+    codes = [run.process.wait(240) for run in (first, second)]
+    outputs = [run.output() for run in (first, second)]
+    assert all(code in (0, 1) for code in codes), (codes, outputs)
+    assert 1 in codes, outputs
+    for code, (out, err) in zip(codes, outputs):
+        assert 'Traceback' not in out + err, err
+        if code == 1:
+            assert 'domain' in err, err
+            assert '2 nodes named' in err or 'A second publisher of its input' in err, err
     assert wait_until(lambda: not any(alive(pid) for pid in children), 60.0)
-    # The first run either ends clean or fails saying why; it never hangs or crashes.
-    code = first.process.wait(180)
-    out, err = first.output()
-    assert code in (0, 1) and 'Traceback' not in err, (code, out, err)
-    assert code == 0 or 'domain' in err, err
