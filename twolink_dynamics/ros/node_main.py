@@ -11,8 +11,10 @@ from rclpy.signals import SignalHandlerOptions
 
 from .parameter_sources import ParameterSourceError, requested_parameters, unknown_keys
 from .params import ParameterError, use_requested
+from ..parameter_schema import group_schema
 
-EXECUTORS = ('events', 'single_threaded')
+#: The ``executor`` parameter's choices, as parameters/groups.yaml describes them.
+EXECUTORS = tuple(group_schema('executor')['executor'].validation['one_of<>'][0])
 
 
 def make_executor(kind: str):

@@ -175,17 +175,18 @@ def urdf_main(args, argv):
     """Run the closed loop of the URDF arm (offline table or --ros)."""
     gains_note = ''
     excitation = None
+    joints, start, goal = args.joints, args.start, args.goal
     try:
         if args.excitation:
             excitation = PlayedExcitation(load_fourier_trajectory(args.excitation),
                                           args.excitation_periods)
-            args.joints = args.joints or list(excitation.trajectory.joint_names)
-            if list(excitation.trajectory.joint_names) != list(args.joints):
-                raise ValueError(f'the excitation {args.excitation!r} moves '
-                                 f'{list(excitation.trajectory.joint_names)}, not --joints '
-                                 f'{list(args.joints)}')
-            args.start, args.goal = excitation.start, excitation.goal
-        study = urdf_study(args.robot_description, args.joints, args.start, args.goal,
+            moved = list(excitation.trajectory.joint_names)
+            joints = joints or moved
+            if moved != list(joints):
+                raise ValueError(f'the excitation {args.excitation!r} moves {moved}, not '
+                                 f'--joints {list(joints)}')
+            start, goal = excitation.start, excitation.goal
+        study = urdf_study(args.robot_description, joints, start, goal,
                            args.duration, args.kp, args.kd, args.viscous, args.coulomb,
                            args.payload_mass, args.payload_link, args.payload_offset,
                            bandwidth=args.bandwidth)
