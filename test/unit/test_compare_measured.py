@@ -10,7 +10,9 @@ import numpy as np
 import pytest
 
 from twolink_dynamics.analysis.measured import (accelerations, load_joint_states,
-                                                local_polynomial, model_residuals)
+                                                local_polynomial, model_residuals,
+                                                write_joint_states)
+from twolink_dynamics.bag.reader import BagReader
 from twolink_dynamics.model.robot_params import RobotParams
 from twolink_dynamics.model.torque_split import torque_split
 from twolink_dynamics.tools import compare_measured
@@ -24,6 +26,33 @@ def smooth_motion(rate=100.0, seconds=6.0):
     qd = np.stack([0.54 * np.cos(0.9 * t), 0.7 * np.cos(1.4 * t + 0.2)], -1)
     qdd = np.stack([-0.486 * np.sin(0.9 * t), -0.98 * np.sin(1.4 * t + 0.2)], -1)
     return t, q, qd, qdd
+
+
+def test_write_joint_states_reads_back_as_written(tmp_path):
+    """Our writer against the rclpy-bytes writer: the same messages, stamps and QoS."""
+    t, q, qd, _ = smooth_motion(seconds=0.5)
+    effort = q * 3.0 - 1.0
+    order = [1, 0]                                        # a non-contiguous column view
+    ours, theirs = str(tmp_path / 'ours'), str(tmp_path / 'rclpy')
+    write_joint_states(ours, t, q[:, order], qd[:, order], effort[:, order], ['b', 'a'],
+                       fields=('position', 'effort'), start_ns=1_700_000_000 * 10**9)
+    write_joint_states_bag(theirs, t, q[:, order], qd[:, order], effort[:, order],
+                           names=['b', 'a'], fields=('position', 'effort'))
+    with BagReader(ours) as a, BagReader(theirs) as b:
+        assert a.topics['/joint_states'].offered_qos_profiles == \
+            b.topics['/joint_states'].offered_qos_profiles
+        pairs = list(zip(a.messages(), b.messages()))
+    assert len(pairs) == len(t)
+    for mine, other in pairs:
+        assert mine.timestamp_ns == other.timestamp_ns
+        assert mine.msg.header.stamp == other.msg.header.stamp
+        assert list(mine.msg.name) == ['b', 'a'] and len(mine.msg.velocity) == 0
+        np.testing.assert_array_equal(mine.msg.position, other.msg.position)
+        np.testing.assert_array_equal(mine.msg.effort, other.msg.effort)
+    data = load_joint_states(ours, joint_names=['a', 'b'])
+    np.testing.assert_array_equal(data.q, q)
+    np.testing.assert_array_equal(data.effort, effort)
+    assert data.qd is None and 'no velocity' in ' '.join(data.notes)
 
 
 def test_savgol_residual_of_the_exact_model_is_small(tmp_path, capsys):
