@@ -292,6 +292,47 @@ def test_controller_waits_for_fresh_inputs_before_answering_a_state(ros_graph):
 
 
 @pytest.mark.ros
+def test_controller_ignores_an_input_with_a_second_publisher(ros_graph):
+    """Two setpoint publishers: the arm is held (zero feedforward) until one is left."""
+    controller = ros_graph.start('effort_controller', '-p', 'feedback_timeout:=0.0',
+                                 '-p', 'error_log_period:=0.0')
+    collector = ros_graph.add(Collector, {FEEDFORWARD_USED_TOPIC: JointState})
+    source = ros_graph.add(Node, 'input_source')
+    publishers = {topic: source.create_publisher(JointState, topic, STREAM_QOS)
+                  for topic in ('joint_setpoints', 'feedforward_effort', '/joint_states')}
+    assert ros_graph.spin_until(
+        lambda: all(p.get_subscription_count() >= 1 for p in publishers.values())
+        and collector.publishers_matched([FEEDFORWARD_USED_TOPIC]), 30.0)
+    answers = collector.messages[FEEDFORWARD_USED_TOPIC]
+    ms = 1_000_000
+    steps = iter(range(1, 10_000))
+
+    def feedforward_until(wanted, also=lambda: True):
+        """Send inputs and a state 10 ms apart until the answer's feedforward is ``wanted``."""
+        for _ in range(300):
+            t_ns = next(steps) * 10 * ms
+            publishers['joint_setpoints'].publish(joint_state(t_ns, (0.1, 0.2), (0.0, 0.0)))
+            publishers['feedforward_effort'].publish(joint_state(t_ns, effort=(1.0, 2.0)))
+            publishers['/joint_states'].publish(joint_state(t_ns, (0.1, 0.2), (0.0, 0.0)))
+            if ros_graph.spin_until(lambda: any(stamp_ns(m) == t_ns for m in answers), 5.0):
+                answer = next(m for m in answers if stamp_ns(m) == t_ns)
+                if list(answer.effort) == wanted and also():
+                    return
+        raise AssertionError(controller.output())
+
+    feedforward_until([1.0, 2.0])
+    rival_node = ros_graph.add(Node, 'rival_source')
+    rival = rival_node.create_publisher(JointState, 'joint_setpoints', STREAM_QOS)
+    feedforward_until([0.0, 0.0], lambda: '[multiple_publishers]' in controller.output())
+    line = next(x for x in controller.output().splitlines() if '[multiple_publishers]' in x)
+    assert '/joint_setpoints has 2 publishers (' in line, line   # names as discovery has them
+    feedforward_until([0.0, 0.0])                   # still held while the rival is there
+    rival_node.destroy_publisher(rival)
+    feedforward_until([1.0, 2.0], lambda: 'has one publisher again' in controller.output())
+    assert controller.poll() is None
+
+
+@pytest.mark.ros
 def test_closed_loop_study_plays_an_excitation_on_the_urdf_arm(domain_id, tmp_path):
     """closed_loop_study --excitation: trajectory_node plays the file; sim_arm follows it."""
     excitation = str(tmp_path / 'excitation.yaml')
