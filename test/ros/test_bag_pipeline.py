@@ -104,6 +104,35 @@ def test_recorder_closes_the_bag_on_signal(sig, ros_graph, tmp_path):
 
 
 @pytest.mark.ros
+def test_a_second_signal_ends_the_recorder_drain(ros_graph, tmp_path):
+    """A publisher that goes on never lets the drain go quiet: a second SIGINT ends it."""
+    bag = str(tmp_path / 'bag')
+    process, publisher = start_recorder(ros_graph, bag)
+    sent = 0
+
+    def publish(count):
+        nonlocal sent
+        for _ in range(count):
+            publisher.publish(setpoint(sent))
+            sent += 1
+            ros_graph.spin_for(0.005)
+    publish(100)
+    assert publisher.wait_for_all_acked()
+    process.send_signal(signal.SIGINT)
+    while 'stopping: taking what has arrived' not in process.output() and sent < 20_000:
+        publish(1)                        # still publishing while the recorder drains
+    process.send_signal(signal.SIGINT)
+    while process.poll() is None and sent < 20_000:
+        publish(1)
+    assert process.wait(30) == 0, process.output()
+    assert 'a second signal: closing' in process.output(), process.output()
+    with BagReader(bag) as reader:        # closed as usual: no repair needed
+        stamps = [stamp_ns(m.msg) for m in reader.messages()]
+    assert stamps == [stamp_ns(setpoint(k)) for k in range(len(stamps))]
+    assert 100 <= len(stamps) <= sent
+
+
+@pytest.mark.ros
 def test_recorder_killed_then_repaired(ros_graph, tmp_path):
     """After SIGKILL at most about a second (flush_period 0.5 s) of messages is lost."""
     bag = str(tmp_path / 'bag')

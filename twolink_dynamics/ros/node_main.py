@@ -123,7 +123,8 @@ def run_draining_node(node_class, args=None, quiet_period=0.3):
     Messages the middleware has accepted (and acknowledged) but whose callbacks have not run
     yet are processed before ``node.close()``: the executor spins until ``node.activity()``
     stops changing for ``quiet_period`` seconds and ``node.drained()`` (if it has one) holds,
-    at most 5 s: a node that knows more must come waits for the writers' resends.
+    at most 5 s: a node that knows more must come waits for the writers' resends.  While
+    publishers keep publishing nothing goes quiet; a second signal ends the wait at once.
     """
     if not _init(node_class, args, signal_handler_options=SignalHandlerOptions.NO):
         return 2
@@ -140,11 +141,18 @@ def run_draining_node(node_class, args=None, quiet_period=0.3):
         last, quiet_since = node.activity(), time.monotonic()
         deadline = quiet_since + 5.0
         drained = getattr(node, 'drained', lambda: True)
+        signals = len(stop)
+        if signals:
+            node.get_logger().info('stopping: taking what has arrived (a second signal closes '
+                                   'at once)')
         while ((time.monotonic() - quiet_since < quiet_period or not drained())
-               and time.monotonic() < deadline):
+               and time.monotonic() < deadline and len(stop) <= signals):
             executor.spin_once(timeout_sec=0.05)
             if node.activity() != last:
                 last, quiet_since = node.activity(), time.monotonic()
+        if len(stop) > signals:
+            node.get_logger().warning('a second signal: closing without taking the rest of '
+                                      'what arrives')
         node.close()
         return node.exit_code
     finally:
