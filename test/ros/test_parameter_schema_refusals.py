@@ -12,6 +12,8 @@ import pytest
     ('dynamics_node', ['-p', 'joint_names:=[joint1, joint1]'], "'joint_names' must hold"),
     ('dynamics_node', ['-p', 'executor:=multi_threaded'], "'executor' must be one of"),
     ('bag_player', [], "'bag' must not be empty"),
+    ('bag_recorder', ['-p', 'output:=/nonexistent/never_created', '-p', 'storage:=sqlite3'],
+     "'storage' must be one of ['mcap']"),
 ])
 def test_a_node_refuses_a_value_against_its_description(ros_graph, module, args, named):
     """A real node process exits 2 with one line naming the rule the value breaks."""

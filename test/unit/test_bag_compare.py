@@ -4,10 +4,8 @@ import math
 
 import numpy as np
 import pytest
-from twolink_dynamics.bag import (
-    BagWriter, compare_bags, encode_cdr, exceeds, format_comparison, message_class,
-    qos_profiles_yaml,
-)
+from twolink_dynamics.analysis.bag_comparison import compare_bags, exceeds, format_comparison
+from twolink_dynamics.bag import BagWriter, encode_cdr, message_class, qos_profiles_yaml
 from twolink_dynamics.tools.bag_tools import main
 
 JS = 'sensor_msgs/msg/JointState'

@@ -3,7 +3,6 @@
 import json
 import os
 from pathlib import Path
-import sqlite3
 import subprocess
 import sys
 
@@ -12,11 +11,12 @@ from mcap.reader import make_reader
 from mcap_ros2.decoder import DecoderFactory
 import numpy as np
 import pytest
-from rosbags.rosbag2 import Reader
+from rosbags.rosbag2 import Reader, StoragePlugin, Writer
+from rosbags.rosbag2.metadata import parse_qos
 from rosbags.serde import SerdeError
 from twolink_dynamics.bag import (
-    bag_summary, BagError, BagWriter, CdrDecodeError, decode_cdr, encode_cdr,
-    fastcdr_estimated_size, jazzy_typestore, message_class, message_definition, open_bag,
+    BagError, BagReader, BagWriter, CdrDecodeError, decode_cdr, encode_cdr,
+    fastcdr_estimated_size, jazzy_typestore, message_class, message_definition,
     qos_profiles_yaml, read_messages,
 )
 import yaml
@@ -83,13 +83,29 @@ def sample_messages():
 
 
 def write_sample_bag(path, storage='mcap', custom_data=None):
+    """Write the sample messages with BagWriter, or a sqlite3 bag with rosbags' Writer."""
     messages = sample_messages()
-    with BagWriter(path, storage=storage, custom_data=custom_data) as bag:
+    if storage == 'sqlite3':
+        write_sqlite3_bag(path, messages, custom_data)
+        return messages
+    with BagWriter(path, custom_data=custom_data) as bag:
         for topic, msgtype in {(m[0], m[1]) for m in messages}:
             bag.add_topic(topic, msgtype, QOS)
         for topic, msgtype, t, msg in messages:
             bag.write(topic, t, encode_cdr(msg, msgtype))
     return messages
+
+
+def write_sqlite3_bag(path, messages, custom_data=None):
+    """Write ``(topic, msgtype, t, msg)`` to a sqlite3 bag with rosbags' public Writer."""
+    with Writer(path, version=9, storage_plugin=StoragePlugin.SQLITE3) as bag:
+        connections = {topic: bag.add_connection(topic, msgtype, typestore=jazzy_typestore(),
+                                                 offered_qos_profiles=parse_qos(QOS))
+                       for topic, msgtype in sorted({(m[0], m[1]) for m in messages})}
+        for key, value in (custom_data or {}).items():
+            bag.set_custom_data(key, value)
+        for topic, msgtype, t, msg in messages:
+            bag.write(connections[topic], t, encode_cdr(msg, msgtype))
 
 
 def _fields(msg):
@@ -130,15 +146,14 @@ def test_round_trip(tmp_path, storage):
         w_topic, w_type, w_t, w_msg = expected[(topic, t)]
         assert msgtype == w_type
         assert_same_message(w_msg, msg)
-    summary = bag_summary(bag)
-    assert summary['storage'] == storage
-    assert summary['version'] == 9
-    assert summary['custom_data'] == {'case': 'fig05'}
-    assert summary['counts'] == {'/diagnostics': 3, '/feedforward_effort': 31,
-                                 '/joint_setpoints': 30, '/joint_states': 31}
-    assert summary['types']['/joint_setpoints'] == JT
-    assert summary['duration_ns'] == (T0 + 29_000_000) - (T0 - 7)
-    assert summary['duration'] == pytest.approx(summary['duration_ns'] * 1e-9)
+    with BagReader(bag) as reader:
+        assert reader.storage == storage and reader.version == 9
+        assert reader.custom_data == {'case': 'fig05'}
+        assert {t.name: t.message_count for t in reader.topics.values()} == {
+            '/diagnostics': 3, '/feedforward_effort': 31, '/joint_setpoints': 30,
+            '/joint_states': 31}
+        assert reader.topics['/joint_setpoints'].msgtype == JT
+        assert reader.duration_ns == (T0 + 29_000_000) - (T0 - 7)
     # only some topics
     only = list(read_messages(bag, topics=['/diagnostics']))
     assert [m.topic for m in only] == ['/diagnostics'] * 3
@@ -241,23 +256,6 @@ def test_qos_profiles_yaml_layout():
         qos_profiles_yaml(depth=-1)
 
 
-def test_sqlite3_storage_details(tmp_path):
-    bag = tmp_path / 'run'
-    written = write_sample_bag(bag, 'sqlite3', {'case': 'x'})
-    conn = sqlite3.connect(bag / 'run.db3')
-    try:
-        rows = conn.execute('SELECT name, type, offered_qos_profiles, type_description_hash '
-                            'FROM topics').fetchall()
-        count = conn.execute('SELECT COUNT(*) FROM messages').fetchone()[0]
-    finally:
-        conn.close()
-    assert count == len(written)
-    assert {r[2] for r in rows} == {QOS}
-    assert all(r[3].startswith('RIHS01_') for r in rows)
-    with Reader(bag) as reader:
-        assert reader.message_count == len(written)
-
-
 def test_write_message_and_flush_interval(tmp_path):
     bag = tmp_path / 'run'
     with BagWriter(bag, flush_interval=0.0) as writer:
@@ -288,8 +286,6 @@ def test_writer_rejects_bad_use(tmp_path):
             writer.add_topic('/y', JS, '- history: [')
         with pytest.raises(BagError, match='str to str'):
             writer.set_custom_data('dt', 0.001)
-    with pytest.raises(BagError, match='storage'):
-        BagWriter(tmp_path / 'other', storage='rosbag1')
 
 
 # -- Fast CDR bytes ---------------------------------------------------------------------
@@ -439,7 +435,8 @@ def test_decode_cdr_still_rejects_garbage():
         decode_cdr(raw, DA)
     with pytest.raises(CdrDecodeError, match='unknown message type'):
         decode_cdr(raw, 'no_pkg/msg/Nothing')
-    assert decode_cdr(raw + b'\x00' * 16, JS, check_size=False).effort[1] == 2.0
+    with pytest.raises(CdrDecodeError, match='16 bytes after its content'):
+        decode_cdr(raw + b'\x00' * 16, JS)
 
 
 def test_reader_decodes_fastcdr_bytes_in_a_bag(tmp_path):
@@ -480,7 +477,8 @@ def test_overwrite_refusal(tmp_path):
     empty = tmp_path / 'empty'
     empty.mkdir()
     BagWriter(empty).close()
-    assert bag_summary(empty)['message_count'] == 0
+    with BagReader(empty) as reader:
+        assert reader.message_count == 0
 
 
 @pytest.mark.parametrize('where', ['under_file', 'proc'])
@@ -500,7 +498,7 @@ def test_unwritable_path(tmp_path, where):
 def _write_to_dev_full(writer):
     """Point the descriptor of the writer's storage file at /dev/full: real ENOSPC."""
     with open('/dev/full', 'wb') as full:
-        os.dup2(full.fileno(), writer._storage.file.fileno())
+        os.dup2(full.fileno(), writer._file.fileno())
 
 
 def test_full_disk_dev_full(tmp_path):
@@ -538,39 +536,19 @@ def test_full_disk_on_write(tmp_path):
     writer.close()
 
 
-def test_full_disk_sqlite(tmp_path, monkeypatch):
-    bag = tmp_path / 'run'
-    writer = BagWriter(bag, storage='sqlite3', flush_interval=None)
-    writer.add_topic('/ff', JS, QOS)
-    storage = writer._storage.rosbag.storage
-
-    class FullConnection:
-        """A database connection on a full disk."""
-
-        def commit(self):
-            raise sqlite3.OperationalError('database or disk is full')
-
-    real = storage.conn
-    storage.conn = FullConnection()
-    with pytest.raises(BagError, match='disk full'):
-        writer.flush()
-    storage.conn = real
-    writer.close()
-
-
 # -- reader errors --------------------------------------------------------------------------
 
 
 def test_reader_errors(tmp_path):
     with pytest.raises(BagError, match='does not exist'):
-        open_bag(tmp_path / 'missing')
+        BagReader(tmp_path / 'missing')
     folder = tmp_path / 'folder'
     folder.mkdir()
     (folder / 'readme.txt').write_text('hello')
     with pytest.raises(BagError, match='not a bag'):
-        open_bag(folder)
+        BagReader(folder)
     with pytest.raises(BagError, match='not a bag'):
-        open_bag(folder / 'readme.txt')
+        BagReader(folder / 'readme.txt')
     bag = tmp_path / 'run'
     write_sample_bag(bag)
     with pytest.raises(BagError, match='no topic /nope'):
@@ -580,24 +558,23 @@ def test_reader_errors(tmp_path):
     data[:8] = b'GARBAGE!'
     (bag / 'run.mcap').write_bytes(bytes(data))
     with pytest.raises(BagError, match='cannot read bag') as info:
-        open_bag(bag)
+        BagReader(bag)
     assert '\n' not in str(info.value)
     # bad metadata.yaml
     (bag / 'metadata.yaml').write_text('rosbag2_bagfile_information: [1, 2')
     with pytest.raises(BagError, match='metadata.yaml'):
-        open_bag(bag)
+        BagReader(bag)
     # storage file without metadata.yaml: an interrupted recording
     (bag / 'metadata.yaml').unlink()
     with pytest.raises(BagError, match='repair'):
-        open_bag(bag)
+        BagReader(bag)
 
 
 def test_reader_reads_bag_of_unknown_type(tmp_path):
     """Types outside the Jazzy store come from the message definition stored in the bag."""
-    from rosbags.typesys import get_types_from_msg
-    from twolink_dynamics.bag import typestore as ts_module
+    from rosbags.typesys import get_types_from_msg, get_typestore, Stores
     text = 'float64[] values\nstring label\n'
-    store = ts_module.new_jazzy_typestore()
+    store = get_typestore(Stores.ROS2_JAZZY)
     store.register(get_types_from_msg(text, 'twolink_test_msgs/msg/Sample'))
     sample = store.types['twolink_test_msgs/msg/Sample'](
         values=np.array([1.0, 2.0]), label='x')

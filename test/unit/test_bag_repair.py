@@ -13,9 +13,9 @@ from mcap.reader import make_reader
 from mcap_ros2.decoder import DecoderFactory
 import numpy as np
 import pytest
-from rosbags.rosbag2 import Reader
+from rosbags.rosbag2 import Reader, StoragePlugin, Writer
 from twolink_dynamics.bag import (
-    bag_summary, BagError, BagWriter, encode_cdr, message_class, open_bag, qos_profiles_yaml,
+    BagError, BagReader, BagWriter, encode_cdr, jazzy_typestore, message_class, qos_profiles_yaml,
     read_messages, repair_bag,
 )
 import yaml
@@ -36,14 +36,13 @@ import time
 import numpy as np
 from twolink_dynamics.bag import BagWriter, encode_cdr, message_class, qos_profiles_yaml
 
-bag, log_path, storage = sys.argv[1], sys.argv[2], sys.argv[3]
-T0, STEP_NS, FLUSH_PERIOD = int(sys.argv[4]), int(sys.argv[5]), float(sys.argv[6])
+bag, log_path = sys.argv[1], sys.argv[2]
+T0, STEP_NS, FLUSH_PERIOD = int(sys.argv[3]), int(sys.argv[4]), float(sys.argv[5])
 JointState = message_class('sensor_msgs/msg/JointState')
 Header = message_class('std_msgs/msg/Header')
 Time = message_class('builtin_interfaces/msg/Time')
 log = open(log_path, 'w', buffering=1)  # one write() per line: survives SIGKILL
-writer = BagWriter(bag, storage=storage, flush_interval=None,
-                   custom_data={'producer': 'sigkill child', 'storage': storage})
+writer = BagWriter(bag, flush_interval=None, custom_data={'producer': 'sigkill child'})
 writer.add_topic('/feedforward_effort', 'sensor_msgs/msg/JointState',
                  qos_profiles_yaml(depth=2000))
 n = 0
@@ -79,7 +78,7 @@ def _log_counts(log_path):
     return written, flushed, flushes
 
 
-def _run_and_kill(tmp_path, storage, flushes_before_kill=4):
+def _run_and_kill(tmp_path, flushes_before_kill=4):
     """Start the writing child, SIGKILL it mid-recording; return (bag, written, flushed)."""
     script = tmp_path / 'child.py'
     script.write_text(CHILD)
@@ -88,7 +87,7 @@ def _run_and_kill(tmp_path, storage, flushes_before_kill=4):
     env = dict(os.environ, PYTHONPATH=os.pathsep.join(
         [str(REPO)] + [p for p in os.environ.get('PYTHONPATH', '').split(os.pathsep) if p]))
     proc = subprocess.Popen(
-        [sys.executable, str(script), str(bag), str(log), storage, str(T0), str(STEP_NS),
+        [sys.executable, str(script), str(bag), str(log), str(T0), str(STEP_NS),
          str(FLUSH_PERIOD)], env=env, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
     try:
         deadline = time.monotonic() + 20.0
@@ -111,13 +110,11 @@ def _run_and_kill(tmp_path, storage, flushes_before_kill=4):
     return bag, written, flushed
 
 
-@pytest.mark.parametrize('storage', ['mcap', 'sqlite3'])
-def test_sigkill_then_repair(tmp_path, storage):
-    bag, written, flushed = _run_and_kill(tmp_path, storage)
+def test_sigkill_then_repair(tmp_path):
+    bag, written, flushed = _run_and_kill(tmp_path)
     assert flushed > 0
-    if storage == 'mcap':
-        with pytest.raises(BagError, match='repair'):
-            open_bag(bag)  # no footer, no summary: not readable as it is
+    with pytest.raises(BagError, match='repair'):
+        BagReader(bag)  # no footer, no summary: not readable as it is
     report = repair_bag(bag)
     recovered = report.counts['/feedforward_effort']
     # everything flushed is back, nothing that was never written, and at most ~1 s lost
@@ -132,43 +129,46 @@ def test_sigkill_then_repair(tmp_path, storage):
         msg = msgs[i].msg
         assert msg.header.stamp.sec * 10**9 + msg.header.stamp.nanosec == stamps[i]
         assert list(msg.effort) == [i * 1e-3, -2.0 * i] and len(msg.position) == 0
-    summary = bag_summary(bag)
-    assert summary['custom_data'] == {'producer': 'sigkill child', 'storage': storage}
-    assert summary['version'] == 9 and summary['storage'] == storage
+    with BagReader(bag) as reader:
+        assert reader.custom_data == {'producer': 'sigkill child'}
+        assert reader.version == 9 and reader.storage == 'mcap'
     with Reader(bag) as reader:  # rosbags directly
         assert reader.message_count == recovered
         assert sum(1 for _ in reader.messages()) == recovered
-    if storage == 'mcap':
-        with open(bag / 'run.mcap', 'rb') as handle:  # the independent mcap reader
-            reader = make_reader(handle, decoder_factories=[DecoderFactory()])
-            assert reader.get_summary().statistics.message_count == recovered
-            decoded = [d for _, _, _, d in reader.iter_decoded_messages()]
-        assert len(decoded) == recovered
-        assert list(decoded[-1].effort) == [(recovered - 1) * 1e-3, -2.0 * (recovered - 1)]
+    with open(bag / 'run.mcap', 'rb') as handle:  # the independent mcap reader
+        reader = make_reader(handle, decoder_factories=[DecoderFactory()])
+        assert reader.get_summary().statistics.message_count == recovered
+        decoded = [d for _, _, _, d in reader.iter_decoded_messages()]
+    assert len(decoded) == recovered
+    assert list(decoded[-1].effort) == [(recovered - 1) * 1e-3, -2.0 * (recovered - 1)]
     # repairing again changes nothing
     again = repair_bag(bag)
     assert again.counts == report.counts and not again.rebuilt
 
 
-def _write(bag, count, storage='mcap', flush_every=None, chunk_kill=False):
-    JointState = message_class(JS)
-    Header = message_class('std_msgs/msg/Header')
-    Time = message_class('builtin_interfaces/msg/Time')
-    writer = BagWriter(bag, storage=storage, flush_interval=None,
-                       custom_data={'case': 'fig10'})
+def _header(stamp):
+    return message_class('std_msgs/msg/Header')(stamp=message_class('builtin_interfaces/msg/Time')(
+        sec=stamp // 10**9, nanosec=stamp % 10**9), frame_id='')
+
+
+def _joint_state(stamp, value):
+    return message_class(JS)(header=_header(stamp), name=['joint1', 'joint2'],
+                             position=np.zeros(0), velocity=np.zeros(0),
+                             effort=np.array([value, 1.0]))
+
+
+def _write(bag, count, flush_every=None):
+    writer = BagWriter(bag, flush_interval=None, custom_data={'case': 'fig10'})
     writer.add_topic('/ff', JS, qos_profiles_yaml())
     writer.add_topic('/diagnostics', DA, qos_profiles_yaml(depth=10))
     status = message_class('diagnostic_msgs/msg/DiagnosticStatus')(
         level=0, name='x', message='', hardware_id='', values=[])
     for i in range(count):
         stamp = T0 + i * STEP_NS
-        header = Header(stamp=Time(sec=stamp // 10**9, nanosec=stamp % 10**9), frame_id='')
-        writer.write('/ff', stamp, encode_cdr(JointState(
-            header=header, name=['joint1', 'joint2'], position=np.zeros(0),
-            velocity=np.zeros(0), effort=np.array([float(i), 1.0]))))
+        writer.write('/ff', stamp, encode_cdr(_joint_state(stamp, float(i))))
         if i % 7 == 0:
             writer.write('/diagnostics', stamp, encode_cdr(
-                message_class(DA)(header=header, status=[status])))
+                message_class(DA)(header=_header(stamp), status=[status])))
         if flush_every and (i + 1) % flush_every == 0:
             writer.flush()
     return writer
@@ -244,22 +244,25 @@ def test_repair_complete_bag_and_stale_metadata(tmp_path):
     assert info['message_count'] == 58 and info['custom_data'] == {'case': 'fig10'}
 
 
-def test_repair_sqlite3_without_metadata(tmp_path):
-    writer = _write(tmp_path / 'run', 100, storage='sqlite3', flush_every=40)
-    crashed = tmp_path / 'crashed'
-    shutil.copytree(tmp_path / 'run', crashed)
-    writer.close()
-    (crashed / 'metadata.yaml').unlink()
-    report = repair_bag(crashed)
-    assert report.counts == {'/ff': 80, '/diagnostics': 12}
-    assert len(list(read_messages(crashed))) == 92
+def test_repair_refuses_a_sqlite3_bag(tmp_path):
+    """A db3 bag (rosbags' public Writer) is left alone: ros2 bag reindex is its tool."""
+    bag = tmp_path / 'run'
+    with Writer(bag, version=9, storage_plugin=StoragePlugin.SQLITE3) as writer:
+        ff = writer.add_connection('/ff', JS, typestore=jazzy_typestore())
+        for i in range(10):
+            writer.write(ff, T0 + i, encode_cdr(_joint_state(T0 + i, float(i))))
+    (bag / 'metadata.yaml').unlink()
+    before = (bag / 'run.db3').read_bytes()
+    with pytest.raises(BagError, match='ros2 bag reindex'):
+        repair_bag(bag)
+    assert (bag / 'run.db3').read_bytes() == before and not (bag / 'metadata.yaml').exists()
 
 
 def test_repair_errors(tmp_path):
     with pytest.raises(BagError, match='does not exist'):
         repair_bag(tmp_path / 'missing')
     (tmp_path / 'empty').mkdir()
-    with pytest.raises(BagError, match='no .mcap or .db3'):
+    with pytest.raises(BagError, match='no .mcap file'):
         repair_bag(tmp_path / 'empty')
     (tmp_path / 'junk').mkdir()
     (tmp_path / 'junk' / 'junk.mcap').write_bytes(b'not an mcap file at all')

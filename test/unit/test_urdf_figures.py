@@ -14,7 +14,8 @@ import shutil
 
 import numpy as np
 import pytest
-from twolink_dynamics.bag import BagReader, BagWriter, compare_bags, message_class
+from twolink_dynamics.analysis.bag_comparison import compare_bags
+from twolink_dynamics.bag import BagReader, BagWriter, message_class
 from twolink_dynamics.bag import qos_profiles_yaml
 from twolink_dynamics.model.torque_split import PARTS
 from twolink_dynamics.model.urdf_model import UrdfChainModel

@@ -1,1 +1,1 @@
-"""Offline analysis of recordings: differentiation, model residuals, parameter identification."""
+"""Offline analysis of recordings: bag comparison, differentiation, residuals, identification."""

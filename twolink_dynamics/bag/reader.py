@@ -1,9 +1,10 @@
 """
 Read rosbag2 bags (MCAP or sqlite3, any metadata version rosbags reads) without ROS.
 
-Messages come in bag time order, decoded with :func:`~.typestore.decode_cdr` (which also
-takes the Fast CDR bytes of real ``ros2 bag record`` recordings); types outside the Jazzy
-typestore come from the definitions stored in the bag.  Every problem raises
+rosbags' ``AnyReader`` reads the bag and builds its types from the definitions stored in it
+(checked against the stored type hashes; the Jazzy typestore for a bag without).  Messages
+come in bag time order, decoded with :func:`~.typestore.decode_cdr`, which also takes the
+Fast CDR bytes of real ``ros2 bag record`` recordings.  Every problem raises
 :class:`~.typestore.BagError` with a one-line message.
 """
 
@@ -11,22 +12,16 @@ import os
 from pathlib import Path
 from typing import Iterable, Iterator, NamedTuple, Optional, Union
 
-from rosbags.interfaces import MessageDefinitionFormat
-from rosbags.rosbag2 import Reader
+from rosbags.highlevel import AnyReader
 from rosbags.rosbag2.metadata import dump_qos_v9
 from rosbags.typesys.store import Typestore
 
-from .typestore import (
-    BagError, decode_cdr, has_type, jazzy_typestore, new_jazzy_typestore,
-    register_message_definition,
-)
+from .typestore import BagError, decode_cdr, jazzy_typestore
 from .writer import read_metadata_yaml, STORAGE_EXTENSIONS
 
-__all__ = ['BagMessage', 'BagReader', 'BagTopic', 'bag_summary', 'open_bag', 'read_messages']
+__all__ = ['BagMessage', 'BagReader', 'BagTopic', 'read_messages']
 
 _STORAGE_BY_SUFFIX = {suffix: storage for storage, suffix in STORAGE_EXTENSIONS.items()}
-_DEFINITION_ENCODINGS = {MessageDefinitionFormat.MSG: 'ros2msg',
-                         MessageDefinitionFormat.IDL: 'ros2idl'}
 _INTERRUPTED_HINTS = ('magic', 'footer', 'summary', 'empty', 'truncated', 'unexpected end')
 
 Topics = Union[str, Iterable[str], None]
@@ -64,51 +59,33 @@ class BagReader:
     def __init__(self, path: os.PathLike, typestore: Optional[Typestore] = None):
         self.path = Path(path)
         self.storage, self.version = _check_bag_path(self.path)
-        try:
-            self._reader = Reader(self.path)
+        try:  # types come from the definitions in the bag, else from ``typestore``
+            self._reader = AnyReader([self.path],
+                                     default_typestore=typestore or jazzy_typestore())
             self._reader.open()
         except Exception as exc:
             raise BagError(_read_error(self.path, exc)) from None
-        try:
-            self._load_info(typestore)
-        except BagError:
-            self.close()
-            raise
-
-    def _load_info(self, typestore):
-        reader = self._reader
+        reader, metadata = self._reader, self._reader.readers[0].storage.metadata
+        self.typestore = reader.typestore
         self.message_count = reader.message_count
         self.start_ns = reader.start_time if self.message_count else 0
         self.end_ns = reader.end_time - 1 if self.message_count else 0
         self.duration_ns = self.end_ns - self.start_ns
-        self.custom_data = dict(reader.storage.metadata.custom or {})
-        self.ros_distro = reader.storage.metadata.ros_distro
-        self.topics = {}
-        for name, info in sorted(reader.topics.items()):
-            conn = info.connections[0]
-            self.topics[name] = BagTopic(name, info.msgtype or conn.msgtype, info.msgcount,
-                                         dump_qos_v9(conn.ext.offered_qos_profiles),
-                                         conn.digest)
-        store = typestore or jazzy_typestore()
-        missing = {c.msgtype: c for c in reader.connections if not has_type(c.msgtype, store)}
-        if missing and typestore is None:
-            store = new_jazzy_typestore()  # the shared store stays as Jazzy has it
-        for msgtype, conn in sorted(missing.items()):
-            encoding = _DEFINITION_ENCODINGS.get(conn.msgdef.format)
-            if encoding is None:
-                raise BagError(f'bag {self.path}: type {msgtype} is neither a ROS 2 Jazzy '
-                               f'type nor defined in the bag')
-            register_message_definition(store, msgtype, conn.msgdef.data, encoding)
-        self.typestore = store
+        self.custom_data, self.ros_distro = dict(metadata.custom or {}), metadata.ros_distro
+        self.topics = {name: BagTopic(name, info.msgtype or info.connections[0].msgtype,
+                                      info.msgcount,
+                                      dump_qos_v9(info.connections[0].ext.offered_qos_profiles),
+                                      info.connections[0].digest)
+                       for name, info in sorted(reader.topics.items())}
 
     def raw_messages(self, topics: Topics = None) -> Iterator[tuple[str, str, int, bytes]]:
         """Yield ``(topic, msgtype, timestamp_ns, raw_cdr)`` in bag time order."""
         connections = self._connections(topics)
+        if not connections:  # no connections would mean all of them to rosbags
+            return
         try:
             for conn, timestamp, data in self._reader.messages(connections=connections):
                 yield conn.topic, conn.msgtype, timestamp, data
-        except BagError:
-            raise
         except Exception as exc:
             raise BagError(_read_error(self.path, exc)) from None
 
@@ -122,26 +99,10 @@ class BagReader:
                                f'{exc}') from None
             yield BagMessage(topic, msgtype, timestamp, msg)
 
-    def summary(self) -> dict:
-        """Return the dict of :func:`bag_summary`."""
-        topics = self.topics.values()
-        return {
-            'path': str(self.path), 'storage': self.storage, 'version': self.version,
-            'ros_distro': self.ros_distro, 'message_count': self.message_count,
-            'start_ns': self.start_ns, 'end_ns': self.end_ns,
-            'duration': self.duration_ns * 1e-9, 'duration_ns': self.duration_ns,
-            'duration_s': self.duration_ns * 1e-9, 'topics': list(self.topics),
-            'types': {t.name: t.msgtype for t in topics},
-            'counts': {t.name: t.message_count for t in topics},
-            'qos': {t.name: t.offered_qos_profiles for t in topics},
-            'type_hashes': {t.name: t.type_description_hash for t in topics},
-            'custom_data': dict(self.custom_data),
-        }
-
     def close(self) -> None:
         """Close the bag (idempotent)."""
         reader, self._reader = getattr(self, '_reader', None), None
-        if reader is not None and reader.is_open:
+        if reader is not None and reader.stack is not None:
             reader.close()
 
     def __enter__(self) -> 'BagReader':
@@ -166,11 +127,6 @@ class BagReader:
         return [c for c in self._reader.connections if c.topic in wanted]
 
 
-def open_bag(path: os.PathLike, typestore: Optional[Typestore] = None) -> BagReader:
-    """Open the bag at ``path`` for reading; return a :class:`BagReader`."""
-    return BagReader(path, typestore)
-
-
 def read_messages(path: os.PathLike, topics: Topics = None,
                   typestore: Optional[Typestore] = None) -> Iterator[BagMessage]:
     """Yield ``(topic, msgtype, bag_timestamp_ns, msg)`` of the bag at ``path`` in time order."""
@@ -178,26 +134,16 @@ def read_messages(path: os.PathLike, topics: Topics = None,
         yield from bag.messages(topics)
 
 
-def bag_summary(path: os.PathLike) -> dict:
-    """Describe the bag at ``path`` without reading its messages (see the keys there)."""
-    with BagReader(path) as bag:
-        return bag.summary()
-
-
 def _check_bag_path(path):
     """Return ``(storage, metadata_version)`` of a bag path, or raise a clear BagError."""
     if not path.exists():
         raise BagError(f'no bag at {path}: the path does not exist')
-    if path.is_file():
-        if path.suffix not in _STORAGE_BY_SUFFIX:
-            raise BagError(f'{path} is not a bag: expected a bag directory or a .mcap / .db3 '
-                           f'file')
+    if path.is_file() and path.suffix in _STORAGE_BY_SUFFIX:
         return _STORAGE_BY_SUFFIX[path.suffix], None
     if not path.is_dir():
-        raise BagError(f'{path} is not a bag: not a directory or regular file')
-    meta_path = path / 'metadata.yaml'
-    storage_files = sorted(p.name for p in path.iterdir() if p.suffix in _STORAGE_BY_SUFFIX)
-    if not meta_path.is_file():
+        raise BagError(f'{path} is not a bag: expected a bag directory or a .mcap / .db3 file')
+    if not (path / 'metadata.yaml').is_file():
+        storage_files = sorted(p.name for p in path.iterdir() if p.suffix in _STORAGE_BY_SUFFIX)
         if storage_files:
             raise BagError(f'{path} has no metadata.yaml, only {", ".join(storage_files)}: '
                            f'probably an interrupted recording; run "bag_tools repair {path}"')
@@ -213,7 +159,6 @@ def _check_bag_path(path):
 def _read_error(path, exc):
     """Return a one-line message for an exception raised while reading ``path``."""
     text = ' '.join(str(exc).split()) or type(exc).__name__
-    message = f'cannot read bag {path}: {text}'
-    if any(hint in text.lower() for hint in _INTERRUPTED_HINTS):
-        message += f' (an interrupted recording? run "bag_tools repair {path}")'
-    return message
+    hint = any(word in text.lower() for word in _INTERRUPTED_HINTS)
+    return f'cannot read bag {path}: {text}' + (
+        f' (an interrupted recording? run "bag_tools repair {path}")' if hint else '')

@@ -15,13 +15,12 @@ from typing import Any, Optional
 
 from rosbags.interfaces import Nodetype
 from rosbags.serde import SerdeError
-from rosbags.typesys import get_types_from_idl, get_types_from_msg, get_typestore, Stores
+from rosbags.typesys import get_typestore, Stores
 from rosbags.typesys.base import TypesysError
 from rosbags.typesys.store import Typestore
 
 __all__ = ['BagError', 'CdrDecodeError', 'decode_cdr', 'encode_cdr', 'fastcdr_estimated_size',
-           'has_type', 'jazzy_typestore', 'message_class', 'message_definition',
-           'new_jazzy_typestore', 'register_message_definition']
+           'jazzy_typestore', 'message_class', 'message_definition']
 
 #: Size in bytes of the primitive CDR types (as ``sizeof`` in the C type support).
 _PRIMITIVE_SIZE = {
@@ -36,8 +35,6 @@ _ENCAPSULATIONS = {b'\x00\x00': False, b'\x00\x01': True}
 #: Surplus bytes after the content that any CDR stream may carry (padding to 4 bytes).
 _PADDING_SLACK = 3
 
-_IDL_SEPARATOR = '=' * 80 + '\n'
-
 
 class BagError(Exception):
     """Any error of the bag layer: a clear one-line message that names the bag or file."""
@@ -47,20 +44,10 @@ class CdrDecodeError(BagError):
     """Serialized bytes that cannot be a message of the given type."""
 
 
-def new_jazzy_typestore() -> Typestore:
-    """Return a fresh (unshared) rosbags typestore with every ROS 2 Jazzy message type."""
-    return get_typestore(Stores.ROS2_JAZZY)
-
-
 @functools.lru_cache(maxsize=None)
 def jazzy_typestore() -> Typestore:
     """Return the shared rosbags typestore of ROS 2 Jazzy (do not register types into it)."""
-    return new_jazzy_typestore()
-
-
-def has_type(msgtype: str, typestore: Optional[Typestore] = None) -> bool:
-    """Tell whether ``msgtype`` (e.g. ``'sensor_msgs/msg/JointState'``) is known."""
-    return msgtype in (typestore or jazzy_typestore()).fielddefs
+    return get_typestore(Stores.ROS2_JAZZY)
 
 
 def message_class(msgtype: str, typestore: Optional[Typestore] = None) -> type:
@@ -79,28 +66,6 @@ def message_definition(msgtype: str, typestore: Optional[Typestore] = None) -> t
     return store.generate_msgdef(msgtype, ros_version=2)[0], store.hash_rihs01(msgtype)
 
 
-def register_message_definition(typestore: Typestore, msgtype: str, text: str,
-                                encoding: str = 'ros2msg') -> None:
-    """Add ``msgtype`` and its dependencies from a bag's schema (ros2msg or ros2idl text)."""
-    if msgtype in typestore.fielddefs:
-        return
-    try:
-        if encoding == 'ros2msg':
-            types = get_types_from_msg(text, msgtype)
-        elif encoding == 'ros2idl':
-            types = {}
-            parts = text.split(_IDL_SEPARATOR)[1:] if text.startswith(_IDL_SEPARATOR) else [text]
-            for part in parts:
-                types.update(get_types_from_idl(
-                    part.split('\n', 1)[1] if part.startswith('IDL: ') else part))
-        else:
-            raise BagError(f'unsupported message definition encoding {encoding!r} for '
-                           f'{msgtype!r}')
-        typestore.register({k: v for k, v in types.items() if k not in typestore.fielddefs})
-    except (TypesysError, ValueError, KeyError) as exc:
-        raise BagError(f'cannot parse the message definition of {msgtype!r}: {exc}') from None
-
-
 def encode_cdr(msg: Any, msgtype: Optional[str] = None,
                typestore: Optional[Typestore] = None) -> bytes:
     """Serialize a rosbags message to little-endian CDR bytes, exactly as long as needed."""
@@ -111,13 +76,12 @@ def encode_cdr(msg: Any, msgtype: Optional[str] = None,
         raise BagError(f'cannot serialize a {msgtype!r} message: {exc}') from None
 
 
-def decode_cdr(raw: bytes, msgtype: str, typestore: Optional[Typestore] = None,
-               check_size: bool = True) -> Any:
+def decode_cdr(raw: bytes, msgtype: str, typestore: Optional[Typestore] = None) -> Any:
     """
     Decode CDR bytes (with their 4-byte encapsulation header) into a rosbags message.
 
-    With ``check_size`` bytes beyond the Fast CDR size estimate plus 3 raise
-    :class:`CdrDecodeError`, as does undecodable content.
+    Bytes beyond the Fast CDR size estimate plus 3 raise :class:`CdrDecodeError`, as does
+    undecodable content.
     """
     store = typestore or jazzy_typestore()
     data = memoryview(raw)
@@ -139,7 +103,7 @@ def decode_cdr(raw: bytes, msgtype: str, typestore: Optional[Typestore] = None,
     if surplus < 0:
         raise CdrDecodeError(f'{msgtype} message truncated: {len(data)} bytes, content needs '
                              f'{pos + 4}')
-    if check_size and surplus > _PADDING_SLACK:
+    if surplus > _PADDING_SLACK:
         estimate = fastcdr_estimated_size(message, msgtype, store)
         if len(data) > estimate + _PADDING_SLACK:
             raise CdrDecodeError(

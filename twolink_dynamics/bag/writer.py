@@ -1,19 +1,17 @@
 """
-Write ROS 2 Jazzy rosbag2 bags (metadata version 9) without ROS.
+Write ROS 2 Jazzy rosbag2 bags (metadata version 9, MCAP storage) without ROS.
 
-MCAP storage is written with the ``mcap`` library as rosbag2 writes it (``ros2`` profile,
-``ros2msg`` schemas, QoS and type hash in the channel metadata, a ``rosbag2`` metadata
-record); sqlite3 storage with rosbags' ``Writer``.  :meth:`BagWriter.flush` puts everything
-on disk and refreshes a provisional ``metadata.yaml``, so ``repair_bag`` recovers it after a
-SIGKILL.
+The ``mcap`` library writes the file as rosbag2 does (``ros2`` profile, ``ros2msg`` schemas,
+QoS and type hash in the channel metadata, a ``rosbag2`` metadata record).
+:meth:`BagWriter.flush` puts everything on disk and refreshes a provisional ``metadata.yaml``,
+so ``repair_bag`` recovers it after a SIGKILL.  sqlite3 bags are read, not
+written: rosbags' public ``Writer`` commits them only on close.
 """
 
 import errno
-import json
 import os
 from pathlib import Path
 import shutil
-import sqlite3
 import threading
 import time
 from typing import Any, Mapping, Optional
@@ -22,16 +20,14 @@ from mcap.writer import CompressionType, Writer as McapWriter
 from rosbags.interfaces import (
     Qos, QosDurability, QosHistory, QosLiveliness, QosReliability, QosTime,
 )
-from rosbags.rosbag2 import StoragePlugin, Writer, WriterError
 from rosbags.rosbag2.metadata import dump_qos_v9, parse_qos
 from rosbags.typesys.store import Typestore
 import yaml
 
 from .typestore import BagError, encode_cdr, jazzy_typestore, message_definition
 
-__all__ = ['BagWriter', 'INFINITE_DURATION', 'STORAGE_EXTENSIONS', 'build_metadata',
-           'finish_mcap', 'is_bag_dir', 'metadata_text', 'qos_profiles_yaml',
-           'read_metadata_yaml', 'to_custom_data', 'write_metadata_yaml']
+__all__ = ['BagWriter', 'STORAGE_EXTENSIONS', 'build_metadata', 'is_bag_dir', 'metadata_text',
+           'qos_profiles_yaml', 'read_metadata_yaml', 'write_metadata_yaml']
 
 #: rosbag2 storage identifier -> storage file extension.
 STORAGE_EXTENSIONS = {'mcap': '.mcap', 'sqlite3': '.db3'}
@@ -66,20 +62,14 @@ def qos_profiles_yaml(reliability: str = 'reliable', durability: str = 'volatile
     return yaml.safe_dump(dump_qos_v9([qos]), sort_keys=False).strip()
 
 
-def to_custom_data(values: Mapping[str, Any], prefix: str = '') -> dict[str, str]:
-    """Turn run parameters into ``custom_data``: strings as they are, the rest as JSON."""
-    return {f'{prefix}{key}': value if isinstance(value, str) else
-            json.dumps(value, sort_keys=True) for key, value in values.items()}
-
-
 def build_metadata(storage: str, files: list[tuple], topics: list[dict],
                    custom_data: Optional[Mapping[str, str]] = None) -> dict:
     """
     Return the ``rosbag2_bagfile_information`` dict of a version-9 metadata.yaml.
 
     ``files``: ``(name, first_ns, last_ns, message_count)``; ``topics``: dicts with ``name``,
-    ``type``, ``offered_qos_profiles`` (YAML text or list), ``type_description_hash``,
-    ``message_count`` and optionally ``serialization_format``.
+    ``type``, ``offered_qos_profiles`` (a list, as ``dump_qos_v9`` gives it),
+    ``type_description_hash``, ``message_count`` and optionally ``serialization_format``.
     """
     used = [f for f in files if f[3]]
     start = min((f[1] for f in used), default=0)
@@ -87,7 +77,7 @@ def build_metadata(storage: str, files: list[tuple], topics: list[dict],
     entries = [{'topic_metadata': {
         'name': t['name'], 'type': t['type'],
         'serialization_format': t.get('serialization_format', 'cdr'),
-        'offered_qos_profiles': _profile_list(t.get('offered_qos_profiles')),
+        'offered_qos_profiles': list(t.get('offered_qos_profiles') or []),
         'type_description_hash': t.get('type_description_hash', ''),
     }, 'message_count': t['message_count']} for t in topics]
     return {
@@ -105,11 +95,6 @@ def build_metadata(storage: str, files: list[tuple], topics: list[dict],
         'custom_data': dict(custom_data) if custom_data else None,
         'ros_distro': ROS_DISTRO,
     }
-
-
-def _profile_list(qos):
-    """Return offered QoS profiles given as YAML text (or as a list already) as a list."""
-    return (yaml.safe_load(qos) or []) if isinstance(qos, str) else list(qos or [])
 
 
 def metadata_text(info: dict) -> str:
@@ -151,114 +136,39 @@ def is_bag_dir(path: os.PathLike) -> bool:
         p.suffix in ('.mcap', '.db3') for p in path.iterdir() if p.is_file()))
 
 
-def finish_mcap(writer: McapWriter, info: dict) -> None:
-    """End an MCAP file as rosbag2 does: the ``rosbag2`` record after the last chunk."""
-    writer.flush()
-    writer.add_metadata('rosbag2', {'serialized_metadata': metadata_text(info).strip()})
-    writer.finish()
-
-
-class _McapStorage:
-    """An MCAP file written with the ``mcap`` library (uncompressed chunks, as rosbag2)."""
-
-    def __init__(self, path):
-        self.file = open(path, 'xb')
-        self.mcap = McapWriter(self.file, compression=CompressionType.NONE)
-        self.mcap.start('ros2')
-        self.schemas = {}
-
-    def add_topic(self, name, msgtype, msgdef, type_hash, qos_text, profiles):
-        if msgtype not in self.schemas:
-            encoding = 'ros2idl' if msgdef.startswith('=' * 80 + '\nIDL: ') else 'ros2msg'
-            self.schemas[msgtype] = self.mcap.register_schema(msgtype, encoding,
-                                                              msgdef.encode())
-        return self.mcap.register_channel(name, 'cdr', self.schemas[msgtype], {
-            'offered_qos_profiles': qos_text, 'topic_type_hash': type_hash})
-
-    def write(self, channel, timestamp_ns, raw_cdr):
-        self.mcap.add_message(channel, timestamp_ns, bytes(raw_cdr), timestamp_ns)
-
-    def flush(self, fsync):
-        self.mcap.flush()
-        if fsync:
-            os.fsync(self.file.fileno())
-
-    def close(self, info):
-        finish_mcap(self.mcap, info)
-        self.file.close()
-
-    def abort(self):
-        self.file.close()
-
-
-class _Sqlite3Storage:
-    """A db3 file written with rosbags' ``Writer``; a flush commits its transaction."""
-
-    def __init__(self, bag_dir):
-        self.rosbag = Writer(bag_dir, version=9, storage_plugin=StoragePlugin.SQLITE3)
-        self.rosbag.open()
-
-    def add_topic(self, name, msgtype, msgdef, type_hash, qos_text, profiles):
-        conn = self.rosbag.add_connection(name, msgtype, msgdef=msgdef, rihs01=type_hash,
-                                          offered_qos_profiles=profiles)
-        # rosbags re-dumps the QoS with sorted keys; rosbag2 stores the text as given
-        self.rosbag.storage.conn.execute(
-            'UPDATE topics SET offered_qos_profiles = ? WHERE id = ?', (qos_text, conn.id))
-        return conn
-
-    def write(self, conn, timestamp_ns, raw_cdr):
-        self.rosbag.write(conn, timestamp_ns, raw_cdr)
-
-    def flush(self, fsync):
-        self.rosbag.storage.conn.commit()  # sqlite syncs the file on commit
-
-    def close(self, info):
-        for key, value in (info['custom_data'] or {}).items():  # into the db3 metadata table
-            self.rosbag.set_custom_data(key, value)
-        self.rosbag.close()
-
-    def abort(self):
-        self.rosbag.abort()
-
-
 class BagWriter:
     """
-    Write one rosbag2 bag (``storage`` ``'mcap'`` or ``'sqlite3'``); a context manager.
+    Write one rosbag2 bag with MCAP storage; a context manager.
 
     The directory ``path`` is created at once; a bag there is replaced only with
     ``overwrite`` (what is neither a bag nor an empty directory never is).  ``custom_data``
-    (str -> str, see :func:`to_custom_data`) goes into metadata.yaml.  :meth:`write` flushes
-    when ``flush_interval`` seconds (``None``: never) have passed since the last flush, and a
-    flush fsyncs with ``fsync``.  Failures raise :class:`BagError` naming the bag; after a
-    write error (e.g. a full disk) only :meth:`close` is left, which releases the file.
-    Thread-safe.
+    (str -> str) goes into metadata.yaml.  :meth:`write` flushes when ``flush_interval``
+    seconds (``None``: never) have passed since the last flush; a flush and the close fsync
+    with ``fsync``.  Failures raise :class:`BagError` naming the bag; after a write error
+    (e.g. a full disk) only :meth:`close` is left, which releases the file.  Thread-safe.
     """
 
-    def __init__(self, path: os.PathLike, storage: str = 'mcap', overwrite: bool = False,
+    def __init__(self, path: os.PathLike, overwrite: bool = False,
                  custom_data: Optional[Mapping[str, str]] = None, *,
                  flush_interval: Optional[float] = 0.5, fsync: bool = True,
                  typestore: Optional[Typestore] = None):
         self.path = Path(path)
-        if storage not in STORAGE_EXTENSIONS:
-            raise BagError(f'unknown bag storage {storage!r} for {self.path}; expected '
-                           f'{" or ".join(STORAGE_EXTENSIONS)}')
-        self.storage, self.flush_interval, self.fsync = storage, flush_interval, fsync
+        self.flush_interval, self.fsync = flush_interval, fsync
         self.typestore = typestore or jazzy_typestore()
-        self._topics, self._counts, self._custom_data = {}, {}, {}
+        self._topics, self._counts, self._schemas, self._custom_data = {}, {}, {}, {}
         self._first_ns, self._last_ns = 2**63 - 1, 0
         self._failed, self._closed, self._lock = None, False, threading.RLock()
         for key, value in (custom_data or {}).items():
             self.set_custom_data(key, value)
-        self._storage = None
+        self._file = None
         try:
             self._prepare_path(overwrite)
-            if storage == 'mcap':
-                self.path.mkdir(parents=True)
-                self._storage = _McapStorage(self.storage_file)
-            else:
-                self._storage = _Sqlite3Storage(self.path)
-        except (OSError, WriterError, sqlite3.Error) as exc:
+            self.path.mkdir(parents=True)
+            self._file = open(self.storage_file, 'xb')
+        except OSError as exc:
             raise BagError(f'cannot create bag {self.path}: {_reason(exc)}') from None
+        self._mcap = McapWriter(self._file, compression=CompressionType.NONE)
+        self._mcap.start('ros2')  # into the chunk buffer: the flush writes it
         self._last_flush = time.monotonic()
         try:
             self.flush()
@@ -268,29 +178,19 @@ class BagWriter:
 
     @property
     def storage_file(self) -> Path:
-        """Path of the storage file (``<bag>/<name>.mcap`` or ``.db3``)."""
-        return self.path / f'{self.path.name}{STORAGE_EXTENSIONS[self.storage]}'
-
-    @property
-    def topics(self) -> dict[str, str]:
-        """Topic name -> message type of every topic added so far."""
-        return {name: topic[0] for name, topic in self._topics.items()}
+        """Path of the storage file, ``<bag>/<name>.mcap``."""
+        return self.path / f'{self.path.name}.mcap'
 
     @property
     def message_counts(self) -> dict[str, int]:
         """Topic name -> number of messages written so far."""
         return dict(self._counts)
 
-    @property
-    def custom_data(self) -> dict[str, str]:
-        """Return a copy of the custom_data that goes into metadata.yaml."""
-        return dict(self._custom_data)
-
     def set_custom_data(self, key: str, value: str) -> None:
         """Set one custom_data entry (both strings); allowed until :meth:`close`."""
         if not isinstance(key, str) or not isinstance(value, str):
             raise BagError(f'custom_data of bag {self.path} must map str to str, got '
-                           f'{key!r}: {value!r} (use to_custom_data)')
+                           f'{key!r}: {value!r}')
         with self._lock:
             self._custom_data[key] = value
 
@@ -300,15 +200,14 @@ class BagWriter:
         Register topic ``name`` of type ``msgtype`` before writing to it.
 
         ``offered_qos_profiles`` is the YAML text rosbag2 stores (:func:`qos_profiles_yaml`).
-        Definition (ros2msg text) and RIHS01 hash come from the typestore unless given.
+        Definition (ros2msg or ros2idl text) and RIHS01 hash come from the typestore unless
+        given.
         """
         with self._lock:
             self._check_open()
             if name in self._topics:
                 raise BagError(f'topic {name!r} was already added to bag {self.path}')
             qos_text = offered_qos_profiles or ''
-            if not isinstance(qos_text, str):
-                raise BagError(f'offered_qos_profiles of {name!r} must be YAML text')
             try:
                 profiles = parse_qos(qos_text)
             except Exception as exc:
@@ -318,14 +217,16 @@ class BagWriter:
                 text, rihs01 = message_definition(msgtype, self.typestore)
                 msgdef = text if msgdef is None else msgdef
                 type_hash = rihs01 if type_hash is None else type_hash
-            try:
-                channel = self._storage.add_topic(name, msgtype, msgdef, type_hash, qos_text,
-                                                  profiles)
-            except (OSError, WriterError, sqlite3.Error) as exc:
-                raise BagError(f'cannot add topic {name!r} to bag {self.path}: {exc}') from None
+            if msgtype not in self._schemas:
+                encoding = 'ros2idl' if msgdef.startswith('=' * 80 + '\nIDL: ') else 'ros2msg'
+                self._schemas[msgtype] = self._mcap.register_schema(msgtype, encoding,
+                                                                    msgdef.encode())
+            channel = self._mcap.register_channel(name, 'cdr', self._schemas[msgtype], {
+                'offered_qos_profiles': qos_text, 'topic_type_hash': type_hash})
             self._topics[name], self._counts[name] = (msgtype, profiles, type_hash, channel), 0
 
-    def write(self, topic: str, timestamp_ns: int, raw_cdr: bytes) -> None:
+    def write(self, topic: str, timestamp_ns: int, raw_cdr: bytes,
+              publish_time_ns: Optional[int] = None) -> None:
         """Write one serialized (CDR) message of ``topic`` at bag time ``timestamp_ns``."""
         with self._lock:
             self._check_open()
@@ -335,8 +236,9 @@ class BagWriter:
                 raise BagError(f'invalid timestamp {timestamp_ns!r} for bag {self.path}: '
                                f'expected integer nanoseconds >= 0')
             try:
-                self._storage.write(channel, timestamp_ns, raw_cdr)
-            except (OSError, sqlite3.Error) as exc:
+                self._mcap.add_message(channel, timestamp_ns, bytes(raw_cdr), timestamp_ns
+                                       if publish_time_ns is None else publish_time_ns)
+            except OSError as exc:
                 self._fail(exc, 'write to')
             self._counts[topic] += 1
             self._first_ns = min(self._first_ns, timestamp_ns)
@@ -354,9 +256,10 @@ class BagWriter:
         with self._lock:
             self._check_open()
             try:
-                self._storage.flush(self.fsync)
+                self._mcap.flush()  # ends the chunk and writes it out
+                self._sync()
                 write_metadata_yaml(self.path, self._metadata())
-            except (OSError, sqlite3.Error) as exc:
+            except OSError as exc:
                 self._fail(exc, 'flush')
             self._last_flush = time.monotonic()
 
@@ -370,9 +273,14 @@ class BagWriter:
             self._closed = True
             try:
                 info = self._metadata()
-                self._storage.close(info)
+                self._mcap.flush()  # as rosbag2: the rosbag2 record after the last chunk
+                self._mcap.add_metadata('rosbag2', {
+                    'serialized_metadata': metadata_text(info).strip()})
+                self._mcap.finish()
+                self._sync()
+                self._file.close()
                 write_metadata_yaml(self.path, info)
-            except (OSError, sqlite3.Error) as exc:
+            except OSError as exc:
                 self._failed = exc
                 self.abort()
                 raise BagError(f'cannot finish bag {self.path}: {_reason(exc)}') from None
@@ -381,11 +289,11 @@ class BagWriter:
         """Release the file without writing the summary (the bag then needs repair)."""
         with self._lock:
             self._closed = True
-            storage, self._storage = self._storage, None
+            file, self._file = self._file, None
             try:
-                if storage is not None:
-                    storage.abort()
-            except Exception:  # an unflushable file (full disk) is closed all the same
+                if file is not None:
+                    file.close()
+            except OSError:  # an unflushable file (full disk) is closed all the same
                 pass
 
     def __enter__(self) -> 'BagWriter':
@@ -400,6 +308,11 @@ class BagWriter:
             if exc_type is None:
                 raise
         return False
+
+    def _sync(self):
+        self._file.flush()
+        if self.fsync:
+            os.fsync(self._file.fileno())
 
     def _topic(self, name):
         if name not in self._topics:
@@ -437,7 +350,7 @@ class BagWriter:
         topics = [{'name': name, 'type': msgtype, 'offered_qos_profiles': dump_qos_v9(profiles),
                    'type_description_hash': type_hash, 'message_count': self._counts[name]}
                   for name, (msgtype, profiles, type_hash, _) in self._topics.items()]
-        return build_metadata(self.storage, files, topics, self._custom_data)
+        return build_metadata('mcap', files, topics, self._custom_data)
 
 
 def _reason(exc):

@@ -1,5 +1,5 @@
 """
-bag_recorder: records topics to a rosbag2 bag (MCAP or sqlite3), as ``ros2 bag record`` does.
+bag_recorder: records topics to a rosbag2 bag (MCAP), as ``ros2 bag record`` does.
 
 Every message is kept as the serialized bytes received (no decode), stamped with the
 node's clock at reception. The run's parameters (robot, case) go into the bag's metadata,
@@ -42,7 +42,7 @@ from ..node_parameters import RCLPY_PARAMETERS
 from ..parameter_schema import node_schema
 from ..plots.robot_identity import ROBOT_KEY, robot_record
 from ..ros.message_types import message_class, qos_to_yaml
-from ..ros.node_main import run_draining_node
+from ..ros.node_main import DRAIN_LIMIT, DRAIN_QUIET_PERIOD, run_draining_node
 from ..ros.params import declare_parameters, ParameterError
 from ..ros.qos import STREAM_DEPTH
 
@@ -51,10 +51,6 @@ DEFAULT_TOPICS = list(node_schema('bag_recorder')['topics'].default)
 OWN_PARAMETERS = set(node_schema('bag_recorder')) | set(RCLPY_PARAMETERS)
 #: Topics that ``expected_samples`` does not apply to (their count depends on timing).
 UNCOUNTED_TOPICS = {'/diagnostics'}
-#: A split takes queued messages until none has come for this long [s] (or all expected).
-SPLIT_QUIET_PERIOD = 0.3
-#: ... but for at most this long [s].
-SPLIT_DRAIN_LIMIT = 5.0
 
 
 class BagRecorder(Node):
@@ -99,7 +95,7 @@ class BagRecorder(Node):
 
     def open_bag(self, output, overwrite):
         """Open a bag at ``output``, marked incomplete, with the run parameters as they are."""
-        return BagWriter(output, storage=self.storage, overwrite=overwrite,
+        return BagWriter(output, overwrite=overwrite,
                          custom_data={**self.run_parameters(), **incomplete_marks()},
                          flush_interval=self.flush_period)
 
@@ -268,18 +264,18 @@ class BagRecorder(Node):
         """
         Take what has arrived: until every expected sample is in, or nothing comes.
 
-        With ``expected_samples`` it waits for them (at most SPLIT_DRAIN_LIMIT) even through
+        With ``expected_samples`` it waits for them (at most DRAIN_LIMIT) even through
         a quiet spell: a reliable writer resends what a late-matched reader missed only at
         its next heartbeat (Fast DDS: every 3 s).
         """
         quiet_since = time.monotonic()
-        deadline = quiet_since + SPLIT_DRAIN_LIMIT
+        deadline = quiet_since + DRAIN_LIMIT
         while True:
             if self.take_queued():
                 quiet_since = time.monotonic()
             now = time.monotonic()
             if self.expected_reached() or now >= deadline or (
-                    not self.expected_samples and now - quiet_since >= SPLIT_QUIET_PERIOD):
+                    not self.expected_samples and now - quiet_since >= DRAIN_QUIET_PERIOD):
                 return
             time.sleep(0.005)
 

@@ -22,9 +22,11 @@ bag_recorder:
   storage:
     type: string
     default_value: mcap
-    description: storage of the bag (mcap as Jazzy's default, or sqlite3)
+    description: >-
+      storage of the bag: mcap, Jazzy's default (sqlite3 bags are read, not
+      written)
     validation:
-      one_of<>: [[mcap, sqlite3]]
+      one_of<>: [[mcap]]
   overwrite:
     type: bool
     default_value: false

@@ -15,6 +15,10 @@ from ..parameter_schema import group_schema
 
 #: The ``executor`` parameter's choices, as parameters/groups.yaml describes them.
 EXECUTORS = tuple(group_schema('executor')['executor'].validation['one_of<>'][0])
+#: A drain takes queued messages until none has come for this long [s] ...
+DRAIN_QUIET_PERIOD = 0.3
+#: ... or, while more is known to come, for at most this long [s].
+DRAIN_LIMIT = 5.0
 
 
 def make_executor(kind: str):
@@ -116,14 +120,14 @@ def run_node(node_class, args=None):
             rclpy.shutdown()
 
 
-def run_draining_node(node_class, args=None, quiet_period=0.3):
+def run_draining_node(node_class, args=None, quiet_period=DRAIN_QUIET_PERIOD):
     """
     Like :func:`run_node`, but SIGINT, SIGTERM and SIGHUP first drain what has already arrived.
 
     Messages the middleware has accepted (and acknowledged) but whose callbacks have not run
     yet are processed before ``node.close()``: the executor spins until ``node.activity()``
     stops changing for ``quiet_period`` seconds and ``node.drained()`` (if it has one) holds,
-    at most 5 s: a node that knows more must come waits for the writers' resends.  While
+    at most DRAIN_LIMIT: a node that knows more must come waits for the writers' resends.  While
     publishers keep publishing nothing goes quiet; a second signal ends the wait at once.
     """
     if not _init(node_class, args, signal_handler_options=SignalHandlerOptions.NO):
@@ -139,7 +143,7 @@ def run_draining_node(node_class, args=None, quiet_period=0.3):
         while not stop and node.exit_code == 0:
             executor.spin_once(timeout_sec=0.1)
         last, quiet_since = node.activity(), time.monotonic()
-        deadline = quiet_since + 5.0
+        deadline = quiet_since + DRAIN_LIMIT
         drained = getattr(node, 'drained', lambda: True)
         signals = len(stop)
         if signals:

@@ -18,44 +18,44 @@ or bag error, or different robots (one line on stderr, no traceback).
 import argparse
 import sys
 
-from twolink_dynamics.bag import (
-    bag_summary, BagError, BagReader, compare_bags, exceeds, format_comparison, repair_bag,
+from twolink_dynamics.analysis.bag_comparison import (
+    ALIGNMENTS, compare_bags, DEFAULT_TOLERANCE, exceeds, format_comparison,
 )
-from twolink_dynamics.bag.compare import ALIGNMENTS, DEFAULT_TOLERANCE
+from twolink_dynamics.bag import BagError, BagReader, repair_bag
 from twolink_dynamics.bag.completeness import completeness, partial_line
 from twolink_dynamics.plots.robot_identity import bag_robot, different_robots_line, same_robot
 
 PROG = 'bag_tools'
 
 
-def _format_info(info):
-    """Return the text of ``bag_summary``: like ``ros2 bag info`` plus the custom data."""
+def _format_info(bag):
+    """Return the text of ``bag_tools info``: like ``ros2 bag info`` plus the custom data."""
     lines = [
-        f'bag:          {info["path"]}',
-        f'storage:      {info["storage"]} (metadata version {info["version"]})',
-        f'duration:     {info["duration_s"]:.6f} s',
-        f'start:        {info["start_ns"]} ns',
-        f'end:          {info["end_ns"]} ns',
-        f'messages:     {info["message_count"]}',
+        f'bag:          {bag.path}',
+        f'storage:      {bag.storage} (metadata version {bag.version})',
+        f'duration:     {bag.duration_ns * 1e-9:.6f} s',
+        f'start:        {bag.start_ns} ns',
+        f'end:          {bag.end_ns} ns',
+        f'messages:     {bag.message_count}',
     ]
-    complete, reason = completeness(info['custom_data'])
+    complete, reason = completeness(bag.custom_data)
     if complete == 'false':
-        lines.append(partial_line(info['custom_data']))
+        lines.append(partial_line(bag.custom_data))
     elif complete == 'true':
         lines.append('complete:     yes (the recorder got every sample of the run)')
     elif complete is not None:
         lines.append(f'complete:     {complete}' + (f' ({reason})' if reason else ''))
     lines.append('topics:')
-    width = max((len(name) for name in info['topics']), default=0)
-    for name in info['topics']:
-        qos = info['qos'].get(name) or [{}]
+    width = max((len(name) for name in bag.topics), default=0)
+    for topic in bag.topics.values():
         qos_text = ', '.join(
             f'{q.get("reliability", "?")}/{q.get("durability", "?")}/'
-            f'{q.get("history", "?")}({q.get("depth", "?")})' for q in qos)
-        lines.append(f'  {name.ljust(width)}  {info["counts"][name]:>8}  '
-                     f'{info["types"][name]}  [{qos_text}]')
-    lines.append('custom_data:' + ('' if info['custom_data'] else ' none'))
-    for key, value in sorted(info['custom_data'].items()):
+            f'{q.get("history", "?")}({q.get("depth", "?")})'
+            for q in topic.offered_qos_profiles or [{}])
+        lines.append(f'  {topic.name.ljust(width)}  {topic.message_count:>8}  '
+                     f'{topic.msgtype}  [{qos_text}]')
+    lines.append('custom_data:' + ('' if bag.custom_data else ' none'))
+    for key, value in sorted(bag.custom_data.items()):
         lines.append(f'  {key}: {value}')
     return '\n'.join(lines)
 
@@ -118,7 +118,8 @@ def main(argv=None):
         return exc.code if isinstance(exc.code, int) else 2
     try:
         if args.command == 'info':
-            print(_format_info(bag_summary(args.bag)))
+            with BagReader(args.bag) as bag:
+                print(_format_info(bag))
             return 0
         if args.command == 'repair':
             print(repair_bag(args.bag))

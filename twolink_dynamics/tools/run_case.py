@@ -143,7 +143,7 @@ class CaseGraph:
     """
 
     def __init__(self, specs, robot_path, rate=100.0, input_topic='joint_states',
-                 domain_id=None, log_dir=None, timeout=60.0, storage='mcap', overwrite=False,
+                 domain_id=None, log_dir=None, timeout=60.0, overwrite=False,
                  executor='single_threaded', robot_description=None):
         self.specs = list(specs)
         self.robot_path = robot_path
@@ -152,7 +152,6 @@ class CaseGraph:
         self.domain_id = default_domain_id() if domain_id is None else domain_id
         self.log_dir = log_dir
         self.timeout = timeout
-        self.storage = storage
         self.overwrite = overwrite
         self.executor = executor
         self.robot_description = robot_description
@@ -218,8 +217,8 @@ class CaseGraph:
             self.recording = first.bag
             run_files, run = self.recorder_run_sources(first)
             graph.start('bag_recorder', {
-                **run, 'output': first.bag, 'storage': self.storage,
-                'overwrite': bool(self.overwrite), 'expected_samples': expected, **spin_with},
+                **run, 'output': first.bag, 'overwrite': bool(self.overwrite),
+                'expected_samples': expected, **spin_with},
                 run_files)
         requested = requested_parameters(
             ['--ros-args', *node_arguments(dynamics, robot_files)], 'dynamics_node')
@@ -527,7 +526,7 @@ class CaseGraph:
 
 
 def run_case(case, robot_path, rate=100.0, input_topic='joint_states', domain_id=None,
-             log_dir=None, timeout=60.0, bag=None, storage='mcap', overwrite=False,
+             log_dir=None, timeout=60.0, bag=None, overwrite=False,
              progress=None, executor='single_threaded', robot_description=None,
              motion=None):
     """
@@ -543,7 +542,7 @@ def run_case(case, robot_path, rate=100.0, input_topic='joint_states', domain_id
     """
     spec = case_spec(case, bag, motion)
     with CaseGraph([spec], robot_path, rate, input_topic, domain_id, log_dir, timeout,
-                   storage, overwrite, executor, robot_description) as graph:
+                   overwrite, executor, robot_description) as graph:
         return graph.run_next(progress)
 
 
@@ -653,7 +652,6 @@ def parse_args(argv):
     parser.add_argument('--output', default=None,
                         help='folder for the bags, one per case (default: runs/<date-time>)')
     parser.add_argument('--no-record', action='store_true', help='do not record bags')
-    parser.add_argument('--storage', choices=('mcap', 'sqlite3'), default='mcap')
     parser.add_argument('--overwrite', action='store_true',
                         help='replace bags already in the output folder')
     parser.add_argument('--domain-id', type=int, default=None,
@@ -768,7 +766,7 @@ def _main(argv, current):
         bag = None if output is None else os.path.join(output, case)
         specs.append(case_spec(case, bag, args.motion))
     with CaseGraph(specs, robot_path, args.rate, args.input, args.domain_id, args.log_dir,
-                   storage=args.storage, overwrite=args.overwrite, executor=args.executor,
+                   overwrite=args.overwrite, executor=args.executor,
                    robot_description=args.robot_description) as graph:
         current['graph'] = graph
         for i, spec in enumerate(specs, 1):

@@ -16,8 +16,8 @@ from typing import Iterable, Optional, Union
 
 import numpy as np
 
-from .reader import BagReader
-from .typestore import BagError
+from ..bag.reader import BagReader
+from ..bag.typestore import BagError
 from ..interface import stamp_to_ns
 
 __all__ = ['BagComparison', 'FieldStats', 'TopicComparison', 'compare_bags', 'exceeds',
