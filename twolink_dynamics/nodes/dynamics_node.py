@@ -20,7 +20,8 @@ from ..ros.node_main import run_node
 from ..ros.params import declare_parameters, joint_limits
 from ..ros.qos import DIAGNOSTICS_QOS, STREAM_QOS
 from ..ros.queued import take_queued
-from ..ros.robot_model import other_publishers, publisher_names, RobotModelSource
+from ..ros.robot_model import other_publishers, RobotModelSource
+from ..ros.single_publisher import SinglePublisherGuard
 from ..ros.throttled_log import ThrottledLog
 
 INF = float('inf')
@@ -59,7 +60,7 @@ class DynamicsNode(Node):
         self.model = None
         self.integrity = InputIntegrity()
         self.middleware_lost = 0
-        self.publisher_conflict = False
+        self.input_guard = None     # SinglePublisherGuard of the input, once subscribed
         self._rivals_reported = False
         self._last_sequence = None
         self.errors = ThrottledLog(self.get_logger(), log_period)
@@ -157,44 +158,29 @@ class DynamicsNode(Node):
         self.subscription = self.create_subscription(
             msg_type, self.input_topic, callback, STREAM_QOS,
             event_callbacks=SubscriptionEventCallbacks(message_lost=self.on_message_lost))
+        self.input_guard = SinglePublisherGuard(
+            self, self.subscription, 'no feedforward is published until one is left',
+            ': a new stream starts (its first sample has acceleration 0)',
+            on_resolved=self.restart_stream)
         self.get_logger().info(
             f'computing feedforward for joints {self.joint_names} from '
             f'{self.subscription.topic_name} with {self.model.describe()}')
 
     # Input -----------------------------------------------------------------------------------
-    def publisher_names(self, topic=None):
-        """Return the nodes that publish ``topic`` (default: our input) as 'ns/name' strings."""
-        return publisher_names(self, topic or self.subscription.topic_name)
-
-    def check_single_publisher(self) -> bool:
+    def restart_stream(self):
         """
-        Tell whether the input has one publisher; enter or leave the conflict state.
+        Start a new stream once the input has one publisher again.
 
-        With two or more, no sample is used: a backward difference across two publishers'
-        streams is a wrong acceleration, and nothing tells their samples apart. Back to one,
-        the next sample starts a new stream.
+        While it has two or more, no sample is used: a backward difference across two
+        publishers' streams is a wrong acceleration, and nothing tells their samples apart.
         """
-        conflict = (self.subscription is not None
-                    and self.subscription.get_publisher_count() > 1)
-        if conflict and not self.publisher_conflict:
-            self.get_logger().error(
-                f'[multiple_publishers] {self.subscription.topic_name} has '
-                f'{self.subscription.get_publisher_count()} publishers '
-                f'({", ".join(self.publisher_names())}): no feedforward is published until '
-                'one is left')
-        elif not conflict and self.publisher_conflict:
-            self.get_logger().warning(
-                f'{self.subscription.topic_name} has one publisher again: a new stream starts '
-                '(its first sample has acceleration 0)')
-            self.stream.reset()
-            self.integrity.forget_publisher()
-            self._last_sequence = None
-        self.publisher_conflict = conflict
-        return not conflict
+        self.stream.reset()
+        self.integrity.forget_publisher()
+        self._last_sequence = None
 
     def admit(self, info, stamp_ns) -> bool:
         """Account for a received sample's sequence number; False if it must not be used."""
-        if not self.check_single_publisher():
+        if not self.input_guard.check():
             self.reject(Rejected('multiple_publishers',
                                  f'{self.subscription.topic_name} has more than one '
                                  'publisher'), stamp_ns)
@@ -351,7 +337,7 @@ class DynamicsNode(Node):
         rivals = self.rival_publishers(feedforward)
         publishers = 0
         if self.subscription is not None:
-            self.check_single_publisher()
+            self.input_guard.check()
             publishers = self.subscription.get_publisher_count()
         status = DiagnosticStatus()
         status.name = f'{self.get_name()}: setpoint input'
@@ -364,10 +350,11 @@ class DynamicsNode(Node):
         elif self.subscription is None:
             status.level = DiagnosticStatus.OK
             text += ' (waiting for subscribers)'
-        elif self.publisher_conflict:
+        elif self.input_guard.conflict:
             status.level = DiagnosticStatus.ERROR
             text = (f'{publishers} publishers on {self.subscription.topic_name} '
-                    f'({", ".join(self.publisher_names())}): no feedforward published; '
+                    f'({", ".join(self.input_guard.publisher_names())}): no feedforward '
+                    'published; '
                     + text)
         elif rivals:
             status.level = DiagnosticStatus.ERROR

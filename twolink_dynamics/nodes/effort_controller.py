@@ -33,7 +33,7 @@ from ..model.setpoint_stream import joint_indices, pick, Rejected
 from ..ros.node_main import run_node
 from ..ros.params import declare_parameters, per_joint
 from ..ros.qos import STREAM_QOS
-from ..ros.robot_model import publisher_names
+from ..ros.single_publisher import SinglePublisherGuard
 from ..ros.stamps import stamp_to_ns
 from ..ros.throttled_log import ThrottledLog
 
@@ -72,14 +72,14 @@ class EffortControllerNode(Node):
                                 if array_topic else None)
         self.feedforward_publisher = self.create_publisher(
             JointState, FEEDFORWARD_USED_TOPIC, STREAM_QOS)
-        self.inputs = {
-            'joint_setpoints': (self.create_subscription(
-                JointState, 'joint_setpoints', self.on_setpoint, STREAM_QOS),
-                self.controller.setpoints),
-            'feedforward_effort': (self.create_subscription(
-                JointState, 'feedforward_effort', self.on_feedforward, STREAM_QOS),
-                self.controller.feedforwards)}
-        self.conflicts = set()      # inputs that have more than one publisher
+        self.input_guards = {   # a second publisher drops the samples held of that input
+            topic: SinglePublisherGuard(
+                self, self.create_subscription(JointState, topic, callback, STREAM_QOS),
+                'its samples are ignored, and the arm is held, until one is left',
+                on_conflict=samples.clear)
+            for topic, callback, samples in (
+                ('joint_setpoints', self.on_setpoint, self.controller.setpoints),
+                ('feedforward_effort', self.on_feedforward, self.controller.feedforwards))}
         self.create_subscription(JointState, '/joint_states', self.on_joint_state, STREAM_QOS)
         self.steady = Clock(clock_type=ClockType.STEADY_TIME)
         self.last_state_wall = None
@@ -112,31 +112,15 @@ class EffortControllerNode(Node):
             self.errors.error(f'{topic}:{exc.reason}', f'ignored a message on {topic}: {exc}')
             return None
 
-    def single_publisher(self, topic) -> bool:
-        """Tell whether input ``topic`` has one publisher; a second one drops its samples."""
-        subscription, samples = self.inputs[topic]
-        count = subscription.get_publisher_count()
-        if count > 1 and topic not in self.conflicts:
-            self.conflicts.add(topic)
-            samples.clear()
-            self.get_logger().error(
-                f'[multiple_publishers] {subscription.topic_name} has {count} publishers '
-                f'({", ".join(publisher_names(self, subscription.topic_name))}): its samples '
-                'are ignored, and the arm is held, until one is left')
-        elif count <= 1 and topic in self.conflicts:
-            self.conflicts.discard(topic)
-            self.get_logger().info(f'{subscription.topic_name} has one publisher again')
-        return topic not in self.conflicts
-
     def on_setpoint(self, msg: JointState):
         values = self._read(msg, ('position', 'velocity'), 'joint_setpoints')
-        if values is not None and self.single_publisher('joint_setpoints'):
+        if values is not None and self.input_guards['joint_setpoints'].check():
             self.controller.add_setpoint(stamp_to_ns(msg.header.stamp), *values)
             self.answer_pending_if_ready()
 
     def on_feedforward(self, msg: JointState):
         values = self._read(msg, ('effort',), 'feedforward_effort')
-        if values is not None and self.single_publisher('feedforward_effort'):
+        if values is not None and self.input_guards['feedforward_effort'].check():
             self.controller.add_feedforward(stamp_to_ns(msg.header.stamp), values[0])
             self.answer_pending_if_ready()
 
