@@ -5,7 +5,7 @@ The offline result is checked against the closed form, against dynamics_node fed
 bag by bag_player, and the command's errors for unusable bags.
 """
 
-from measured_bags import write_joint_states_bag
+from measured_bags import START_NS, write_joint_states_bag
 import numpy as np
 import pytest
 
@@ -29,24 +29,28 @@ def smooth_motion(rate=100.0, seconds=6.0):
 
 
 def test_write_joint_states_reads_back_as_written(tmp_path):
-    """Our writer against the rclpy-bytes writer: the same messages, stamps and QoS."""
+    """Stamps, fields and QoS as written; rclpy's bytes of the same recording read the same."""
     t, q, qd, _ = smooth_motion(seconds=0.5)
     effort = q * 3.0 - 1.0
     order = [1, 0]                                        # a non-contiguous column view
     ours, theirs = str(tmp_path / 'ours'), str(tmp_path / 'rclpy')
     write_joint_states(ours, t, q[:, order], qd[:, order], effort[:, order], ['b', 'a'],
-                       fields=('position', 'effort'), start_ns=1_700_000_000 * 10**9)
+                       fields=('position', 'effort'), start_ns=START_NS)
     write_joint_states_bag(theirs, t, q[:, order], qd[:, order], effort[:, order],
                            names=['b', 'a'], fields=('position', 'effort'))
     with BagReader(ours) as a, BagReader(theirs) as b:
-        assert a.topics['/joint_states'].offered_qos_profiles == \
-            b.topics['/joint_states'].offered_qos_profiles
+        (qos,) = a.topics['/joint_states'].offered_qos_profiles
+        assert qos['history'] == 'unknown' and qos['depth'] == 0  # as ros2 bag record stores
+        assert b.topics['/joint_states'].offered_qos_profiles == [qos]
         pairs = list(zip(a.messages(), b.messages()))
     assert len(pairs) == len(t)
-    for mine, other in pairs:
-        assert mine.timestamp_ns == other.timestamp_ns
+    for k, (mine, other) in enumerate(pairs):
+        assert mine.timestamp_ns == other.timestamp_ns == START_NS + round(t[k] * 1e9)
+        stamp = mine.msg.header.stamp
+        assert stamp.sec * 10**9 + stamp.nanosec == mine.timestamp_ns
         assert mine.msg.header.stamp == other.msg.header.stamp
         assert list(mine.msg.name) == ['b', 'a'] and len(mine.msg.velocity) == 0
+        np.testing.assert_array_equal(mine.msg.position, q[k, order])
         np.testing.assert_array_equal(mine.msg.position, other.msg.position)
         np.testing.assert_array_equal(mine.msg.effort, other.msg.effort)
     data = load_joint_states(ours, joint_names=['a', 'b'])

@@ -103,13 +103,14 @@ def load_joint_states(path, topic='/joint_states', joint_names=('joint1', 'joint
 
 
 def write_joint_states(path, t, q, qd, effort, names, fields=('position', 'velocity', 'effort'),
-                       topic='/joint_states', start_ns=0) -> None:
+                       topic='/joint_states', start_ns=0, encode=None) -> None:
     """
     Write a recording (arrays of shape (samples, joints)) as a JointState bag.
 
     One message per sample; header stamp = bag time = ``start_ns`` + ``t`` [s].  ``fields``
     left out are empty, as from a driver that publishes no velocity.  The QoS is what
     ``ros2 bag record`` stores for a Fast DDS publisher.  An existing bag is replaced.
+    ``encode`` turns each (rosbags) message into its bytes; default rosbags' CDR.
     """
     state, header, time = (message_class(f'{kind}/msg/{name}') for kind, name in (
         ('sensor_msgs', 'JointState'), ('std_msgs', 'Header'), ('builtin_interfaces', 'Time')))
@@ -123,8 +124,11 @@ def write_joint_states(path, t, q, qd, effort, names, fields=('position', 'veloc
             stamp = time(sec=stamp_ns // 1_000_000_000, nanosec=stamp_ns % 1_000_000_000)
             arrays = {f: np.ascontiguousarray(values[f][k], dtype=float) if f in fields
                       else empty for f in values}
-            writer.write_message(topic, stamp_ns, state(header=header(stamp=stamp, frame_id=''),
-                                                        name=list(names), **arrays))
+            msg = state(header=header(stamp=stamp, frame_id=''), name=list(names), **arrays)
+            if encode is None:
+                writer.write_message(topic, stamp_ns, msg)
+            else:
+                writer.write(topic, stamp_ns, encode(msg))
 
 
 def sampling_note(stamps_ns) -> str:
