@@ -282,3 +282,14 @@ def test_repair_refuses_to_cut_a_finished_but_damaged_file(tmp_path):
     with pytest.raises(BagError, match='damaged'):
         repair_bag(tmp_path / 'run')
     assert path.read_bytes() == bytes(data)
+
+
+def test_repair_keeps_off_a_bag_that_is_being_written(tmp_path):
+    """A live writer's bag is refused, untouched; once the writer is gone it is repaired."""
+    writer = _write(tmp_path / 'run', 120, flush_every=50)
+    before = (tmp_path / 'run' / 'run.mcap').read_bytes()
+    with pytest.raises(BagError, match='live BagWriter'):
+        repair_bag(tmp_path / 'run')
+    assert (tmp_path / 'run' / 'run.mcap').read_bytes() == before
+    writer.abort()  # as a killed recorder: the lock goes with the file
+    assert repair_bag(tmp_path / 'run').counts == {'/ff': 100, '/diagnostics': 15}

@@ -16,7 +16,7 @@ import numpy as np
 import pytest
 
 from twolink_dynamics.bag import BagWriter, message_class, qos_profiles_yaml
-from twolink_dynamics.bag.completeness import incomplete_marks, verdict_marks
+from twolink_dynamics.bag.completeness import NOT_CLOSED, verdict_marks
 from twolink_dynamics.ros.processes import isolated_env
 from twolink_dynamics.tools import bag_tools, plot_bags, report
 
@@ -111,7 +111,7 @@ def test_bag_tools_info_says_complete_and_never_closed(tmp_path, capsys):
     assert bag_tools.main(['info', complete]) == 0
     out = capsys.readouterr().out
     assert 'complete:     yes' in out and 'PARTIAL' not in out
-    opened = write_bag(tmp_path / 'open', ['/joint_setpoints'], incomplete_marks())
+    opened = write_bag(tmp_path / 'open', ['/joint_setpoints'], verdict_marks('false', NOT_CLOSED))
     assert bag_tools.main(['info', opened]) == 0
     assert 'bag is PARTIAL: the recorder never closed the bag' in capsys.readouterr().out
 

@@ -11,7 +11,7 @@ from typing import Mapping, Optional
 
 from .writer import read_metadata_yaml
 
-__all__ = ['COMPLETE_KEY', 'REASON_KEY', 'bag_custom_data', 'completeness', 'incomplete_marks',
+__all__ = ['COMPLETE_KEY', 'NOT_CLOSED', 'REASON_KEY', 'bag_custom_data', 'completeness',
            'partial_line', 'verdict_marks']
 
 #: custom_data key: "true", "false" or "unknown".
@@ -24,11 +24,6 @@ NOT_CLOSED = ('the recorder never closed the bag (it was killed, or is still rec
               'the recording may stop anywhere')
 
 _VERDICTS = ('true', 'false', 'unknown')
-
-
-def incomplete_marks(reason: str = NOT_CLOSED) -> dict[str, str]:
-    """Return the custom_data entries of a bag that is not (yet) known to be complete."""
-    return {COMPLETE_KEY: 'false', REASON_KEY: reason}
 
 
 def verdict_marks(complete: str, reason: str = '') -> dict[str, str]:

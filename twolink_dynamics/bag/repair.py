@@ -1,18 +1,17 @@
 """
 Make a bag readable again after its writer died (SIGKILL, power loss, full disk).
 
-The ``mcap`` stream reader reads each MCAP file from its start up to the first record that
-is cut off or damaged (a chunk whose CRC fails).  :class:`~.writer.BagWriter` copies the topics
-and messages before that point into a new file (index, summary, ``rosbag2`` record), which
-replaces the old one, so repair needs free space for one copy; other records (attachments,
-foreign metadata) are not copied.  A complete file is left untouched, and a finished file
-that is damaged inside is never cut.  ``metadata.yaml`` is then rewritten from the files,
-keeping the ``custom_data`` and type hashes of the provisional one the writer keeps up to
-date.  A sqlite3 bag needs no repair of its file; ``ros2 bag reindex`` rewrites its
-metadata.
+The ``mcap`` stream reader reads each MCAP file up to its first cut-off or damaged record (a
+chunk whose CRC fails); :class:`~.writer.BagWriter` copies the schemas, channels and messages
+before it to a new file that replaces the old one (free space for one copy is needed).  A
+complete file, or one a live writer holds, is left untouched, and a finished file damaged
+inside is never cut.  ``metadata.yaml`` is rewritten from the files, keeping the
+``custom_data`` and type hashes of the writer's provisional one.  A sqlite3 bag needs no
+repair of its file; ``ros2 bag reindex`` rewrites its metadata.
 """
 
 from dataclasses import dataclass, field
+import fcntl
 import os
 from pathlib import Path
 import re
@@ -120,6 +119,11 @@ def _repair_mcap(file, hashes, custom_data):
     copy_dir = file.with_name(f'.{file.name}.repair')
     try:
         with open(file, 'rb') as handle:
+            try:
+                fcntl.flock(handle, fcntl.LOCK_SH | fcntl.LOCK_NB)
+            except BlockingIOError:
+                raise BagError(f'cannot repair {file}: a live BagWriter (a recorder that is '
+                               f'still recording?) holds it') from None
             if not _MAGIC.startswith(handle.read(len(_MAGIC))):
                 raise BagError(f'cannot repair {file}: not an MCAP file (bad magic)')
             complete, data_end, kept = _scan(handle)

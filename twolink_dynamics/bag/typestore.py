@@ -23,11 +23,9 @@ __all__ = ['BagError', 'CdrDecodeError', 'decode_cdr', 'encode_cdr', 'fastcdr_es
            'jazzy_typestore', 'message_class', 'message_definition']
 
 #: Size in bytes of the primitive CDR types (as ``sizeof`` in the C type support).
-_PRIMITIVE_SIZE = {
-    'bool': 1, 'byte': 1, 'char': 1, 'int8': 1, 'uint8': 1,
-    'int16': 2, 'uint16': 2, 'int32': 4, 'uint32': 4, 'float32': 4,
-    'int64': 8, 'uint64': 8, 'float64': 8, 'float128': 16,
-}
+_PRIMITIVE_SIZE = {'bool': 1, 'byte': 1, 'char': 1, 'int8': 1, 'uint8': 1, 'int16': 2, 'uint16': 2,
+                   'int32': 4, 'uint32': 4, 'float32': 4, 'int64': 8, 'uint64': 8, 'float64': 8,
+                   'float128': 16}
 
 #: CDR encapsulation header -> little endian (plain CDR, the two ROS 2 uses).
 _ENCAPSULATIONS = {b'\x00\x00': False, b'\x00\x01': True}

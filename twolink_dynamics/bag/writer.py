@@ -9,6 +9,7 @@ written: rosbags' public ``Writer`` commits them only on close.
 """
 
 import errno
+import fcntl
 import os
 from pathlib import Path
 import shutil
@@ -160,11 +161,11 @@ class BagWriter:
         self._failed, self._closed, self._lock = None, False, threading.RLock()
         for key, value in (custom_data or {}).items():
             self.set_custom_data(key, value)
-        self._file = None
         try:
             self._prepare_path(overwrite)
             self.path.mkdir(parents=True)
             self._file = open(self.storage_file, 'xb')
+            fcntl.flock(self._file, fcntl.LOCK_EX | fcntl.LOCK_NB)  # repair_bag keeps off it
         except OSError as exc:
             raise BagError(f'cannot create bag {self.path}: {_reason(exc)}') from None
         self._mcap = McapWriter(self._file, compression=CompressionType.NONE)

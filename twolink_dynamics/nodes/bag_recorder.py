@@ -35,7 +35,7 @@ from rclpy.parameter import Parameter
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from std_srvs.srv import Trigger
 
-from ..bag.completeness import incomplete_marks, verdict_marks
+from ..bag.completeness import NOT_CLOSED, verdict_marks
 from ..bag.typestore import BagError
 from ..bag.writer import BagWriter
 from ..node_parameters import RCLPY_PARAMETERS
@@ -95,8 +95,9 @@ class BagRecorder(Node):
 
     def open_bag(self, output, overwrite):
         """Open a bag at ``output``, marked incomplete, with the run parameters as they are."""
+        marks = verdict_marks('false', NOT_CLOSED)  # until close() gives the verdict
         return BagWriter(output, overwrite=overwrite,
-                         custom_data={**self.run_parameters(), **incomplete_marks()},
+                         custom_data={**self.run_parameters(), **marks},
                          flush_interval=self.flush_period)
 
     def _declare_passed_through(self):
