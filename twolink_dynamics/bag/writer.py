@@ -218,12 +218,16 @@ class BagWriter:
                 text, rihs01 = message_definition(msgtype, self.typestore)
                 msgdef = text if msgdef is None else msgdef
                 type_hash = rihs01 if type_hash is None else type_hash
-            if msgtype not in self._schemas:
-                encoding = 'ros2idl' if msgdef.startswith('=' * 80 + '\nIDL: ') else 'ros2msg'
-                self._schemas[msgtype] = self._mcap.register_schema(msgtype, encoding,
-                                                                    msgdef.encode())
-            channel = self._mcap.register_channel(name, 'cdr', self._schemas[msgtype], {
-                'offered_qos_profiles': qos_text, 'topic_type_hash': type_hash})
+            try:  # a chunk that fills up is written out here too
+                if msgtype not in self._schemas:
+                    encoding = 'ros2idl' if msgdef.startswith('=' * 80 + '\nIDL: ') \
+                        else 'ros2msg'
+                    self._schemas[msgtype] = self._mcap.register_schema(msgtype, encoding,
+                                                                        msgdef.encode())
+                channel = self._mcap.register_channel(name, 'cdr', self._schemas[msgtype], {
+                    'offered_qos_profiles': qos_text, 'topic_type_hash': type_hash})
+            except OSError as exc:
+                self._fail(exc, f'add topic {name!r} to')
             self._topics[name], self._counts[name] = (msgtype, profiles, type_hash, channel), 0
 
     def write(self, topic: str, timestamp_ns: int, raw_cdr: bytes,

@@ -180,7 +180,7 @@ class DynamicsNode(Node):
 
     def admit(self, info, stamp_ns) -> bool:
         """Account for a received sample's sequence number; False if it must not be used."""
-        if not self.input_guard.check():
+        if self.input_guard is not None and not self.input_guard.check():
             self.reject(Rejected('multiple_publishers',
                                  f'{self.subscription.topic_name} has more than one '
                                  'publisher'), stamp_ns)
