@@ -293,3 +293,27 @@ def test_repair_keeps_off_a_bag_that_is_being_written(tmp_path):
     assert (tmp_path / 'run' / 'run.mcap').read_bytes() == before
     writer.abort()  # as a killed recorder: the lock goes with the file
     assert repair_bag(tmp_path / 'run').counts == {'/ff': 100, '/diagnostics': 15}
+
+
+def test_repair_takes_a_type_hash_from_the_file(tmp_path):
+    """A type outside Jazzy keeps the hash its channel carries when metadata.yaml is lost."""
+    from rosbags.typesys import get_types_from_msg, get_typestore, Stores
+    store = get_typestore(Stores.ROS2_JAZZY)
+    store.register(get_types_from_msg('float64 value\n', 'twolink_test_msgs/msg/Value'))
+    value = store.types['twolink_test_msgs/msg/Value']
+    expected = store.hash_rihs01('twolink_test_msgs/msg/Value')
+    for name, complete in (('closed', True), ('killed', False)):
+        writer = BagWriter(tmp_path / name, flush_interval=None, typestore=store)
+        writer.add_topic('/v', 'twolink_test_msgs/msg/Value', qos_profiles_yaml())
+        for i in range(20):
+            writer.write_message('/v', T0 + i, value(value=float(i)))
+        writer.flush()
+        writer.close() if complete else writer.abort()
+        (tmp_path / name / 'metadata.yaml').unlink()
+        report = repair_bag(tmp_path / name)
+        assert report.counts == {'/v': 20} and bool(report.rebuilt) is not complete
+        info = yaml.safe_load((tmp_path / name / 'metadata.yaml').read_text())
+        (topic,) = info['rosbag2_bagfile_information']['topics_with_message_count']
+        assert topic['topic_metadata']['type_description_hash'] == expected, name
+        values = [m.msg.value for m in read_messages(tmp_path / name)]
+        assert values == [float(i) for i in range(20)]

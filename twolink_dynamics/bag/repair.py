@@ -126,7 +126,7 @@ def _repair_mcap(file, hashes, custom_data):
                                f'still recording?) holds it') from None
             if not _MAGIC.startswith(handle.read(len(_MAGIC))):
                 raise BagError(f'cannot repair {file}: not an MCAP file (bad magic)')
-            complete, data_end, kept = _scan(handle)
+            complete, data_end, kept = _scan(handle, hashes)
             if complete:
                 return None
             size = os.fstat(handle.fileno()).st_size
@@ -139,7 +139,7 @@ def _repair_mcap(file, hashes, custom_data):
             shutil.rmtree(copy_dir, ignore_errors=True)
             with BagWriter(copy_dir / file.stem, custom_data=custom_data,
                            flush_interval=None) as copy:
-                _scan(handle, copy, hashes)
+                _scan(handle, hashes, copy)
         os.replace(copy.storage_file, file)
         return size - kept
     except OSError as exc:
@@ -148,12 +148,13 @@ def _repair_mcap(file, hashes, custom_data):
         shutil.rmtree(copy_dir, ignore_errors=True)
 
 
-def _scan(handle, copy=None, hashes=None):
+def _scan(handle, hashes, copy=None):
     """
     Read an MCAP file from its start; return ``(complete, data_end, kept)``.
 
     ``complete``: every record is intact; ``data_end``: the data section is; ``kept``: where
-    its intact part ends.  Its topics and messages go to ``copy`` if given.
+    its intact part ends.  The type hashes its channels carry go into ``hashes``, its topics
+    and messages to ``copy`` if given.
     """
     handle.seek(0)
     records, kept, data_end = StreamReader(handle, validate_crcs=True).records, 0, False
@@ -169,6 +170,8 @@ def _scan(handle, copy=None, hashes=None):
         if data_end:
             continue
         kept = handle.tell()
+        if isinstance(record, Channel) and record.metadata.get('topic_type_hash'):
+            hashes[record.topic] = record.metadata['topic_type_hash']  # the file's own first
         if copy is None:
             continue
         if isinstance(record, Schema):
@@ -181,8 +184,7 @@ def _scan(handle, copy=None, hashes=None):
             copy.add_topic(record.topic, schema.name,
                            record.metadata.get('offered_qos_profiles', ''),
                            msgdef=schema.data.decode(),
-                           type_hash=record.metadata.get('topic_type_hash')
-                           or hashes.get(record.topic) or '')
+                           type_hash=hashes.get(record.topic, ''))
         elif isinstance(record, Message) and record.channel_id in topics:
             copy.write(topics[record.channel_id], record.log_time, record.data,
                        publish_time_ns=record.publish_time)
@@ -205,8 +207,7 @@ def _contents(file):
 
 
 def _type_hash(topic, hashes):
-    """Return a topic's type hash: its own, else as known before, else the Jazzy type's."""
-    if topic['type_description_hash'] or hashes.get(topic['name']):
-        return topic['type_description_hash'] or hashes[topic['name']]
+    """Return a topic's type hash: its file's, else metadata.yaml's, else the Jazzy type's."""
     known = topic['type'] in jazzy_typestore().fielddefs
-    return message_definition(topic['type'])[1] if known else ''
+    return topic['type_description_hash'] or hashes.get(topic['name']) or (
+        message_definition(topic['type'])[1] if known else '')

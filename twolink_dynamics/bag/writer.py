@@ -134,7 +134,7 @@ def is_bag_dir(path: os.PathLike) -> bool:
     """Tell whether directory ``path`` holds a bag (metadata.yaml or a storage file)."""
     path = Path(path)
     return path.is_dir() and ((path / 'metadata.yaml').exists() or any(
-        p.suffix in ('.mcap', '.db3') for p in path.iterdir() if p.is_file()))
+        p.suffix in STORAGE_EXTENSIONS.values() for p in path.iterdir() if p.is_file()))
 
 
 class BagWriter:
@@ -333,7 +333,7 @@ class BagWriter:
 
     def _fail(self, exc, action):
         self._failed = exc
-        if getattr(exc, 'errno', None) == errno.ENOSPC or 'full' in str(exc).lower():
+        if exc.errno == errno.ENOSPC:
             raise BagError(f'disk full: cannot {action} bag {self.path} ({_reason(exc)}); '
                            f'messages flushed before can be recovered with repair_bag') from None
         raise BagError(f'cannot {action} bag {self.path}: {_reason(exc)}') from None
