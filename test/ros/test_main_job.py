@@ -75,7 +75,7 @@ def start_motion_service(graph, *args):
     """Start trajectory_node with motion_service on sim time; return it and its helpers."""
     process = graph.start('trajectory_node', '-p', 'use_sim_time:=true',
                           '-p', 'motion_service:=true', '-p', 'case:=fig36',
-                          '-p', 'wait_for_subscribers:=1',
+                          '-p', 'wait_for_feedforward:=0', '-p', 'wait_for_subscribers:=1',
                           '-p', 'wait_for_trajectory_subscribers:=1', *args)
     collector = graph.add(Collector, {'joint_setpoints': JointState,
                                       'joint_setpoint_trajectory': JointTrajectory})

@@ -8,6 +8,7 @@ from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 import numpy as np
 import pytest
 from rclpy.node import Node
+from rclpy.qos import QoSProfile, ReliabilityPolicy
 from sensor_msgs.msg import JointState
 from stamped_messages import stamp_ns
 from test_dynamics_node_input import expected_total, Harness, joint_state
@@ -114,11 +115,25 @@ def test_two_trajectory_nodes_never_give_a_mixed_feedforward(ros_graph):
     assert len(outputs) < 2 * (sample_count(PAPER_CASES['fig22'].duration, 100.0) + 1)
 
 
+#: Listeners of the setpoints that are not the feedforward chain, as users have them up:
+#: ``ros2 topic echo`` (reliable, depth 10) and a plotter (best effort).
+FOREIGN_LISTENERS = (QoSProfile(depth=10),
+                     QoSProfile(depth=10, reliability=ReliabilityPolicy.BEST_EFFORT))
+
+
 @pytest.mark.ros
 @pytest.mark.parametrize('dynamics_first', [True, False],
                          ids=['dynamics-first', 'trajectory-first'])
-def test_default_start_order_loses_nothing(dynamics_first, ros_graph):
-    """Only the params files, either order, a listener already up: every sample from k = 0."""
+@pytest.mark.parametrize('foreign', [1, 2], ids=['one-echo', 'two-echoes'])
+def test_default_start_order_loses_nothing(dynamics_first, foreign, ros_graph):
+    """
+    Only the params files, either order, foreign listeners already up: every sample from k = 0.
+
+    The issue's scenario: ``ros2 topic echo /joint_setpoints`` is up, trajectory_node starts,
+    dynamics_node only later. The motion must wait for dynamics_node, not for the echo.
+    """
+    echoes = [ros_graph.add(Collector, {'joint_setpoints': JointState}, name=f'echo_{i}',
+                            qos=qos) for i, qos in enumerate(FOREIGN_LISTENERS[:foreign])]
     collector = ros_graph.add(Collector, {'feedforward_effort': JointState})
     expected = sample_count(PAPER_CASES['fig22'].duration, 100.0) + 1
 
@@ -138,15 +153,38 @@ def test_default_start_order_loses_nothing(dynamics_first, ros_graph):
         trajectory = start_trajectory()
     else:
         trajectory = start_trajectory()
-        assert ros_graph.spin_until(lambda: 'waiting up to' in trajectory.output(), 30)
-        start_dynamics()
+        # The echoes hear trajectory_node (a subscriber count of `foreign` is reached) before
+        # dynamics_node even starts.
+        assert ros_graph.spin_until(
+            lambda: 'waiting up to' in trajectory.output()
+            and all(e.publishers_matched(['joint_setpoints']) for e in echoes), 30), \
+            trajectory.output()
+        dynamics = start_dynamics()
     assert ros_graph.spin_until(lambda: trajectory.poll() is not None, 60), trajectory.output()
     assert trajectory.poll() == 0, trajectory.output()
-    assert ros_graph.spin_until(lambda: collector.count('feedforward_effort') >= expected, 10)
+    assert 'feedforward chain /dynamics_node listening' in trajectory.output()
+    assert ros_graph.spin_until(lambda: collector.count('feedforward_effort') >= expected, 10), \
+        trajectory.output() + dynamics.output()
     ros_graph.spin_for(0.5)
+    # N + 1 stamps one period apart: all of k = 0..N (the node publishes no more). The echoes
+    # are not waited for: one that the node had not discovered yet may miss the first ones.
     stamps = [stamp_ns(m) for m in collector.messages['feedforward_effort']]
     assert len(stamps) == expected
     assert np.all(np.diff(stamps) == 10_000_000)
+
+
+@pytest.mark.ros
+def test_without_the_chain_the_motion_is_not_played_and_the_log_says_why(ros_graph):
+    """Only an echo listens: the motion never starts, and the timeout names what is missing."""
+    echo = ros_graph.add(Collector, {'joint_setpoints': JointState}, name='echo')
+    trajectory = ros_graph.start('trajectory_node', '-p', 'case:=fig36',
+                                 '-p', 'subscriber_timeout:=6.0')
+    assert ros_graph.spin_until(lambda: trajectory.poll() is not None, 30), trajectory.output()
+    assert trajectory.poll() == 1
+    output = trajectory.output()
+    assert 'no node publishes /feedforward_effort (start dynamics_node' in output, output
+    assert '/echo' in output, output
+    assert echo.count('joint_setpoints') == 0
 
 
 @pytest.mark.ros

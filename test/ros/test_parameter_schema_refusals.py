@@ -14,6 +14,9 @@ import pytest
     ('bag_player', [], "'bag' must not be empty"),
     ('bag_recorder', ['-p', 'output:=/nonexistent/never_created', '-p', 'storage:=sqlite3'],
      "'storage' must be one of ['mcap']"),
+    ('trajectory_node', ['-p', 'feedforward_topic:=feed forward'],
+     "'feedforward_topic' is not a topic name: 'feed forward'"),
+    ('trajectory_node', ['-p', 'wait_for_feedforward:=-1'], 'wait_for_feedforward'),
 ])
 def test_a_node_refuses_a_value_against_its_description(ros_graph, module, args, named):
     """A real node process exits 2 with one line naming the rule the value breaks."""

@@ -69,6 +69,9 @@ def check_run(run, rate, input_topic):
 def test_paper_case_through_the_graph(case, input_topic, domain_id, tmp_path):
     run = run_case(case, robot_file(), 100.0, input_topic, domain_id, str(tmp_path))
     expected = check_run(run, 100.0, input_topic)
+    # The motion started once the feedforward chain listened, on either setpoint topic.
+    log = next(tmp_path.glob('trajectory_node-*.log')).read_text()
+    assert 'feedforward chain /dynamics_node listening: starting the motion' in log, log
     # The paper's own statements hold on the received data.
     peaks = peak_table(run)
     if case == 'fig05':

@@ -70,6 +70,7 @@ def test_closed_loop_tracks_holds_when_feedforward_stops_and_records(ros_graph, 
     assert ros_graph.spin_until(lambda: setpoint_span() >= duration + 0.3 or not alive(),
                                 90.0), 'the run did not advance'
     assert alive(), '\n'.join(p.output() for p in processes.values())
+    assert 'feedforward chain /dynamics_node listening' in trajectory.output()
 
     # Tracking: the arm at the setpoints' stamps (the state of the nearest 1 kHz step). This
     # process may have received /joint_states less far than the setpoints: wait until it has.

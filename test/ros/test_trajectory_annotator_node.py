@@ -162,7 +162,7 @@ def test_a_paper_run_from_trajectory_node_reaches_jtc_with_the_feedforward(ros_g
     annotator = Annotator(ros_graph)
     case = PAPER_CASES['fig36']
     source = ros_graph.start('trajectory_node', '-p', 'case:=fig36', '-p',
-                             'wait_for_subscribers:=0', '-p',
+                             'wait_for_feedforward:=0', '-p',
                              f'whole_trajectory_topic:={INPUT}')
     annotator.wait_outputs(1)
     assert source.wait(60) == 0, source.output()

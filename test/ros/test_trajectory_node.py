@@ -39,7 +39,7 @@ class SimClock:
 
 def start_trajectory(graph, *args):
     process = graph.start('trajectory_node', '-p', 'use_sim_time:=true',
-                          '-p', 'wait_for_subscribers:=1',
+                          '-p', 'wait_for_feedforward:=0', '-p', 'wait_for_subscribers:=1',
                           '-p', 'wait_for_trajectory_subscribers:=1', *args)
     collector = graph.add(Collector, {'joint_setpoints': JointState,
                                       'joint_setpoint_trajectory': JointTrajectory})
@@ -111,6 +111,7 @@ def test_whole_motion_as_one_joint_trajectory(ros_graph):
     collector = ros_graph.add(Collector, {topic: JointTrajectory,
                                           'joint_setpoints': JointState})
     process = ros_graph.start('trajectory_node', '-p', 'case:=fig36',
+                              '-p', 'wait_for_feedforward:=0', '-p', 'wait_for_subscribers:=1',
                               '-p', f'whole_trajectory_topic:={topic}')
     assert ros_graph.spin_until(lambda: process.poll() is not None, 60), process.output()
     assert process.poll() == 0, process.output()

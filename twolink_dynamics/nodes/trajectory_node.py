@@ -9,13 +9,19 @@ then be changed between motions through the standard parameter services, are val
 together when they are set, and are refused while a motion plays (docs/main_job.md).
 ``excitation_file`` plays the Fourier excitation excitation_trajectory writes instead, for
 ``excitation_periods`` periods, then (``hold_goal``) holds its end at rest.
+
+Every motion starts only once the feedforward chain listens (``wait_for_feedforward``: a
+node that subscribes to the setpoints and publishes ``feedforward_topic``), whoever else
+listens already; :mod:`..ros.start_gate` has the rule.
 """
 
 from fractions import Fraction
+import time
 
 from builtin_interfaces.msg import Duration
 from rcl_interfaces.msg import SetParametersResult
 from rclpy.duration import Duration as RclDuration
+from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
 from rclpy.node import Node
 from rclpy.task import Future
 from sensor_msgs.msg import JointState
@@ -30,7 +36,10 @@ from ..ros.node_main import run_node
 from ..ros.params import declare_parameters, declare_spec, ParameterError
 from ..ros.qos import STREAM_QOS
 from ..ros.stamps import ns_to_time
+from ..ros.start_gate import read_graph_view, StartGate
 
+#: While a motion waits for its listeners, the graph is read at most this often [s].
+GRAPH_CHECK_PERIOD = 0.01
 #: The parameters that describe a motion; with motion_service they can change between motions.
 MOTION_PARAMETERS = ('excitation_file', 'excitation_periods', 'case', 'start_positions',
                      'goal_positions', 'duration', 'average_speed', 'peak_speed')
@@ -48,8 +57,15 @@ class TrajectoryNode(Node):
             self, writable=MOTION_PARAMETERS if self.motion_service else ())
         self.joint_names = list(parameters['joint_names'])
         self.rate = parameters['rate']
-        self.wait_for_subscribers = parameters['wait_for_subscribers']
-        self.wait_for_trajectory_subscribers = parameters['wait_for_trajectory_subscribers']
+        self.start_gate = StartGate(parameters['wait_for_feedforward'], {
+            'states': parameters['wait_for_subscribers'],
+            'trajectory': parameters['wait_for_trajectory_subscribers']})
+        try:
+            self.feedforward_topic = self.resolve_topic_name(parameters['feedforward_topic'])
+        except _rclpy.RCLError as exc:
+            raise ParameterError(f"parameter 'feedforward_topic' is not a topic name: "
+                                 f"{parameters['feedforward_topic']!r} "
+                                 f"({str(exc).split(', at ')[0]})") from None
         self.subscriber_timeout = parameters['subscriber_timeout']
         self.hold_goal = parameters['hold_goal']
         self.motion_gap = parameters['motion_gap']
@@ -180,9 +196,8 @@ class TrajectoryNode(Node):
         self.begin_motion()
         response.success = True
         response.message = f'starting {self.motion_text()}'
-        if self.wait_for_subscribers or self.wait_for_trajectory_subscribers:
-            response.message += ', once ' + self.subscribers_text(*self.wanted_subscribers()) \
-                + ' are matched'
+        if self.waits():
+            response.message += ', waiting for ' + self.start_gate.describe(self.graph_view())
         return response
 
     def begin_motion(self):
@@ -191,40 +206,29 @@ class TrajectoryNode(Node):
         self.next_index = 0
         self.start_ns = None
         self._wait_start = self.get_clock().now()
+        self._next_check = 0.0
         if self.motion_service:
             self.get_logger().info(f'starting {self.motion_text()}')
         # A timer per motion: an idle node (motion_service) has no timer waking it up.
         self.timer = self.create_timer(1.0 / self.rate, self.on_timer)
-        if self.wait_for_subscribers or self.wait_for_trajectory_subscribers:
+        if self.waits():
             self.get_logger().info(f'waiting up to {self.subscriber_timeout} s for '
-                                   + self.subscribers_text(*self.wanted_subscribers()))
+                                   + self.start_gate.describe(self.graph_view()))
 
     def offset_ns(self, index: int) -> int:
         """t_k in integer nanoseconds, exactly k / rate rounded to the nanosecond."""
         r = self._rate_fraction
         return (2 * index * 1_000_000_000 * r.denominator + r.numerator) // (2 * r.numerator)
 
-    def wanted_subscribers(self):
-        """Return how many subscribers of joint_setpoints and of the trajectory it waits for."""
-        return self.wait_for_subscribers, self.wait_for_trajectory_subscribers
+    def waits(self) -> bool:
+        """Tell whether a motion waits for listeners before its first sample."""
+        return self.start_gate.waits() or self.whole_trajectory_publisher is not None
 
-    def matched_subscribers(self):
-        """Return how many subscribers of joint_setpoints and of the trajectory are matched."""
-        return (self.state_publisher.get_subscription_count(),
-                self.trajectory_publisher.get_subscription_count())
-
-    @staticmethod
-    def subscribers_text(states: int, trajectories: int) -> str:
-        """Say how many subscribers of each topic, in words for the log."""
-        return (f'{states} subscriber(s) of joint_setpoints and {trajectories} of '
-                'joint_setpoint_trajectory')
-
-    def subscribers_ready(self) -> bool:
-        return (self.state_publisher.get_subscription_count() >= self.wait_for_subscribers
-                and self.trajectory_publisher.get_subscription_count()
-                >= self.wait_for_trajectory_subscribers
-                and (self.whole_trajectory_publisher is None
-                     or self.whole_trajectory_publisher.get_subscription_count() >= 1))
+    def graph_view(self):
+        """Read what the start gate needs of the graph now."""
+        return read_graph_view(
+            self, {'states': self.state_publisher, 'trajectory': self.trajectory_publisher},
+            self.feedforward_topic, self.whole_trajectory_publisher)
 
     def whole_trajectory(self) -> JointTrajectory:
         """Return the motion as one JointTrajectory: points k = 0..N at t_k = k / rate."""
@@ -242,13 +246,19 @@ class TrajectoryNode(Node):
     def on_timer(self):
         now = self.get_clock().now()
         if self.start_ns is None:
-            if not self.subscribers_ready():
+            check = None
+            if self.waits():
+                if time.monotonic() < self._next_check:
+                    return
+                # The graph is read at most every GRAPH_CHECK_PERIOD, whatever the rate.
+                self._next_check = time.monotonic() + GRAPH_CHECK_PERIOD
+                check = self.start_gate.check(self.graph_view())
+            if check is not None and not check.ready:
                 waited = now - self._wait_start
                 if waited > RclDuration(seconds=self.subscriber_timeout):
                     self.get_logger().error(
-                        f'timed out after {self.subscriber_timeout} s waiting for '
-                        + self.subscribers_text(*self.wanted_subscribers()) + '; have '
-                        + self.subscribers_text(*self.matched_subscribers()))
+                        f'timed out after {self.subscriber_timeout} s waiting for the '
+                        f'listeners of the motion: {check.text()}')
                     self.stop_timer()
                     if self.motion_service:
                         self.get_logger().error('the motion was not played; call '
@@ -262,9 +272,10 @@ class TrajectoryNode(Node):
                 # A listener (dynamics_node: max_gap) must see a new stream, not a jump.
                 self.start_ns = max(self.start_ns, self.previous_last_ns
                                     + int(round(self.motion_gap * 1e9)))
-            if self.wait_for_subscribers or self.wait_for_trajectory_subscribers:
-                self.get_logger().info(self.subscribers_text(*self.matched_subscribers())
-                                       + ' matched: starting the motion')
+            if check is not None:
+                chain = (f'feedforward chain {", ".join(check.chain_nodes)} listening'
+                         if check.chain_nodes else 'subscribers matched')
+                self.get_logger().info(f'{chain}: starting the motion')
         elapsed_ns = now.nanoseconds - self.start_ns
         due = (elapsed_ns * self._rate_fraction.numerator
                // (1_000_000_000 * self._rate_fraction.denominator))

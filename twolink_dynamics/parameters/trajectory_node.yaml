@@ -65,22 +65,43 @@ trajectory_node:
     description: publish rate [Hz]
     validation:
       bounds<>: [0.1, 10000.0]
-  wait_for_subscribers:
+  wait_for_feedforward:
     type: int
     default_value: 1
-    description: 'start once joint_setpoints has this many matched subscriptions (1: the dynamics node)'
+    description: >-
+      start a motion once this many nodes each subscribe to joint_setpoints or
+      joint_setpoint_trajectory and publish feedforward_topic (the feedforward chain:
+      dynamics_node), with every subscription of their setpoint topic matched; other
+      listeners (ros2 topic echo, a recorder) do not count. 0: do not wait for the chain
+      (a graph without a dynamics node; see wait_for_subscribers)
+    validation:
+      bounds<>: [0, 1000]
+  feedforward_topic:
+    type: string
+    default_value: feedforward_effort
+    description: >-
+      the topic a node of the feedforward chain publishes (dynamics_node's
+      feedforward_effort; set it if that is remapped)
+    validation:
+      not_empty<>: null
+  wait_for_subscribers:
+    type: int
+    default_value: 0
+    description: >-
+      also start only once joint_setpoints has this many matched subscriptions, whoever
+      they are (e.g. 1 with wait_for_feedforward:=0 for a recorder alone)
     validation:
       bounds<>: [0, 1000]
   wait_for_trajectory_subscribers:
     type: int
     default_value: 0
-    description: start once joint_setpoint_trajectory has this many matched subscriptions
+    description: also start only once joint_setpoint_trajectory has this many matched subscriptions
     validation:
       bounds<>: [0, 1000]
   subscriber_timeout:
     type: double
     default_value: 30.0
-    description: give up waiting for subscribers after [s]
+    description: give up waiting for the feedforward chain and the subscribers after [s]
     validation:
       bounds<>: [0.0, 3600.0]
   hold_goal:
