@@ -1,19 +1,33 @@
-"""Node latency: setpoint -> feedforward_effort across processes, against a bare relay."""
+"""
+Node latency: setpoint -> feedforward_effort across processes, against a relay.
+
+The baseline is ``relay``: bench/relay_node.py with dynamics_node's receive path (QoS,
+executor, draining), republishing only. ``naive_relay`` (one message per executor callback)
+is a reference row, run with the SingleThreadedExecutor only: with the EventsExecutor it is
+the same node as the baseline. Each executor's baseline and node are measured again (at
+most bench.baseline.RETRIES times) while the baseline is implausible (bench/baseline.py).
+"""
 
 import os
+import tempfile
 import time
 
+from bench.baseline import baseline_problems, measure_until_plausible, part_p50s
 from bench.peers import finish, read_result
 import numpy as np
 
 from twolink_dynamics.config_paths import config_dir
 from twolink_dynamics.ros.graph import NodeGraph
 
-#: The node under test: its module, and whether it gets the paper arm's params file.
+#: The node under test: its module, whether it gets the paper arm's params file, and its
+#: extra parameters.
 TARGETS = {
-    'relay': ('bench.relay_node', False),
-    'dynamics_node': ('twolink_dynamics.nodes.dynamics_node', True),
+    'relay': ('bench.relay_node', False, {'drain': True}),
+    'naive_relay': ('bench.relay_node', False, {'drain': False}),
+    'dynamics_node': ('twolink_dynamics.nodes.dynamics_node', True, {}),
 }
+#: The runs measured again together while the baseline (the first) is implausible.
+MEASURED = ('relay', 'dynamics_node')
 
 
 def wait_file(path, timeout):
@@ -39,17 +53,17 @@ def run_one(target, executor, duration, rate, domain_id, work_dir):
     """One run: sender -> target node -> receiver; returns counts and latency statistics."""
     count = int(round(duration * rate))
     tag = f'{target}-{executor}'
-    run_dir = os.path.join(work_dir, tag)
-    os.makedirs(run_dir, exist_ok=True)
+    os.makedirs(work_dir, exist_ok=True)
+    run_dir = tempfile.mkdtemp(prefix=f'{tag}-', dir=work_dir)    # a new one per attempt
     ready_file = os.path.join(run_dir, 'ready')
     go_file = os.path.join(run_dir, 'go')
     sender_out = os.path.join(run_dir, 'sender.json')
     receiver_out = os.path.join(run_dir, 'receiver.npz')
-    module, with_robot = TARGETS[target]
+    module, with_robot, params = TARGETS[target]
     robot = [os.path.join(config_dir(), 'paper_robot.yaml')] if with_robot else []
     result = {'target': target, 'executor': executor, 'expected': count}
     with NodeGraph(domain_id, run_dir) as group:
-        group.start(target, {'executor': executor}, robot, module=module)
+        group.start(target, {'executor': executor, **params}, robot, module=module)
         receiver = group.start('receiver', {
             'role': 'receiver', 'count': count, 'ready_file': ready_file,
             'out_file': receiver_out, 'timeout': duration + 90.0}, module='bench.latency_peers')
@@ -70,23 +84,49 @@ def run_one(target, executor, duration, rate, domain_id, work_dir):
         stamps = received = np.zeros(0, dtype=np.int64)
     result['received'] = int(len(np.unique(stamps)))
     result['duplicates'] = int(len(stamps) - len(np.unique(stamps)))
-    result.update(percentiles((received - stamps) / 1e3))
+    latency_us = (received - stamps) / 1e3
+    result.update(percentiles(latency_us))
+    result['part_p50s_us'] = part_p50s(latency_us)
     result['lost'] = int(result.get('sent', 0) - result['received'])
     return result
 
 
 def run(duration, work_dir, domain_base=200, rate=1000.0, log=print):
+    """
+    Measure every target with each executor; return the rows, each with its ``attempt``.
+
+    Per executor, the baseline and dynamics_node are measured again while the baseline is
+    implausible; every attempt stays in the rows (the report judges the last one).
+    """
     results = []
     domain = domain_base
     for executor in ('single_threaded', 'events'):
-        for target in ('relay', 'dynamics_node'):
-            log(f'  latency: {target} with {executor}, {duration:.0f} s at {rate:.0f} Hz')
-            results.append(run_one(target, executor, duration, rate, domain, work_dir))
+        domains = {target: domain + i for i, target in enumerate(MEASURED)}
+        domain += len(MEASURED)
+
+        def measure(attempt, executor=executor, domains=domains):
+            rows = {}
+            for target in MEASURED:
+                log(f'  latency: {target} with {executor}, {duration:.0f} s at {rate:.0f} Hz'
+                    f' (attempt {attempt})')
+                rows[target] = run_one(target, executor, duration, rate, domains[target],
+                                       work_dir)
+                rows[target]['attempt'] = attempt
+                log(f'    {rows[target]}')
+            return rows
+        attempts = measure_until_plausible(
+            measure, lambda rows: baseline_problems(rows['relay'], rows['dynamics_node']),
+            log=log)
+        for rows, problems in attempts:
+            rows['relay']['baseline_problems'] = problems
+            results.extend(rows.values())
+        if executor == 'single_threaded':
+            log(f'  latency: naive_relay with {executor} (reference)')
+            results.append(run_one('naive_relay', executor, duration, rate, domain, work_dir))
             log(f'    {results[-1]}')
             domain += 1
     return results
 
 
 if __name__ == '__main__':
-    import tempfile
     print(run(3.0, tempfile.mkdtemp(prefix='bench-latency-')))

@@ -1,8 +1,15 @@
-"""Player: replayed inter-message intervals against the recorded ones."""
+"""
+Player: replayed inter-message intervals against the recorded ones.
+
+The baseline (a Python loop publishing to the same schedule) must be plausible for the ratio
+to be reported (bench/baseline.py on its lag behind the schedule); it is measured again, with
+the player, at most bench.baseline.RETRIES times.
+"""
 
 import os
 import time
 
+from bench.baseline import measure_until_plausible, part_p50s, run_problems
 from bench.peers import finish
 import numpy as np
 from rclpy.serialization import serialize_message
@@ -47,9 +54,13 @@ def _errors(offsets, out):
         received = np.load(out)['received']
     except (OSError, ValueError, KeyError):
         received = np.zeros(0, dtype=np.int64)
-    result = {'expected': int(len(offsets)), 'received': int(len(received))}
+    result = {'expected': int(len(offsets)), 'received': int(len(received)),
+              'lost': int(len(offsets) - len(received))}
     if len(received) == len(offsets) and len(offsets) > 1:
         error_us = np.abs(np.diff(received) - np.diff(offsets)) / 1e3
+        # lag behind the schedule, over the smallest lag: grows if the source falls behind
+        lag_ns = received - offsets
+        result['part_p50s_us'] = part_p50s((lag_ns - lag_ns.min()) / 1e3)
         result.update(p50_us=float(np.percentile(error_us, 50)),
                       p99_us=float(np.percentile(error_us, 99)),
                       max_us=float(error_us.max()),
@@ -62,10 +73,22 @@ def run(duration, work_dir, domain_base=220, log=print):
     offsets = make_bag(bag, duration)
     schedule = os.path.join(work_dir, 'schedule.npy')
     np.save(schedule, offsets)
+    attempts = measure_until_plausible(
+        lambda attempt: _measure(bag, offsets, schedule, duration, work_dir, domain_base,
+                                 attempt, log),
+        lambda results: run_problems(results['baseline']), log=log)
+    results, problems = attempts[-1]
+    results['baseline'].update(attempt=len(attempts), problems=problems,
+                               earlier_attempts=[dict(r, problems=p) for r, p in attempts[:-1]])
+    return results
+
+
+def _measure(bag, offsets, schedule, duration, work_dir, domain_base, attempt, log):
+    """Replay once with the baseline and once with bag_player; return their figures."""
     results = {}
     for domain, kind in ((domain_base, 'baseline'), (domain_base + 1, 'bag_player')):
-        log(f'  player timing: {kind}, {duration:.0f} s')
-        run_dir = os.path.join(work_dir, f'player-{kind}')
+        log(f'  player timing: {kind}, {duration:.0f} s (attempt {attempt})')
+        run_dir = os.path.join(work_dir, f'player-{kind}-{attempt}')
         os.makedirs(run_dir, exist_ok=True)
         with NodeGraph(domain, run_dir) as group:
             receiver, ready, out = _receive(group, run_dir, len(offsets), duration + 90.0)

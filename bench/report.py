@@ -2,8 +2,16 @@
 
 import json
 import os
+import sys
 
 HERE = os.path.dirname(os.path.abspath(__file__))
+if os.path.dirname(HERE) not in sys.path:
+    sys.path.insert(0, os.path.dirname(HERE))
+
+from bench.baseline import (  # noqa: E402
+    baseline_problems, DRIFT_FACTOR, DRIFT_SLACK_US, RATIO_FLOOR, RETRIES, run_problems,
+    verdict)
+
 NOTES_FILE = os.path.join(HERE, 'NOTES.md')
 
 
@@ -70,45 +78,71 @@ def _latency(results, out):
                f'{results["duration_s"]:.0f} s with the header stamp set to '
                '`time.time_ns()` just before `publish`. The node under test runs in a second '
                'process and a receiver in a third takes `time.time_ns()` at the start of its '
-               '`feedforward_effort` callback; latency = receive time - stamp. The baseline '
-               'is `bench/relay_node.py`, which subscribes to `joint_setpoints` and '
-               'republishes each JointState on `feedforward_effort`, nothing else, with the '
-               'same QoS (reliable, volatile, keep-last 2000) and the same executor, in the '
-               'same run. Sender and receiver always use the SingleThreadedExecutor; only '
+               '`feedforward_effort` callback; latency = receive time - stamp. The baseline, '
+               '`relay`, is `bench/relay_node.py`: it subscribes to `joint_setpoints` and '
+               'republishes each JointState on `feedforward_effort`, nothing else, with '
+               "dynamics_node's receive path: the same QoS (reliable, volatile, keep-last "
+               '2000), the same executor and, with the SingleThreadedExecutor, the same '
+               'draining (each callback also takes up to 100 already-queued messages). '
+               '`naive_relay` (one message per executor callback) is a reference row without '
+               'a verdict. Sender and receiver always use the SingleThreadedExecutor; only '
                'the node under test changes executor. Every run has a timeout.\n')
-    out.append('| executor | node | sent | received | lost | p50 [ms] | p99 [ms] | max [ms] '
-               '| p50 / relay p50 |')
-    out.append('|---|---|---|---|---|---|---|---|---|')
-    by_key = {(r['executor'], r['target']): r for r in runs}
+    out.append(f'The baseline is plausible only if it lost nothing, did not fall behind (the '
+               f'p50 of each quarter of its run stays within {DRIFT_FACTOR:g} x its first '
+               f"quarter's p50 + {DRIFT_SLACK_US / 1e3:g} ms) and the node's p50 is at least "
+               f"{RATIO_FLOOR:g} times the baseline's; otherwise both are measured again, at "
+               f'most {RETRIES} times, and the verdict is **invalid** '
+               '(`bench/baseline.py`).\n')
+    out.append('| executor | node | attempt | sent | received | lost | p50 [ms] | p99 [ms] | '
+               'max [ms] | p50 of quarters 1-4 [ms] | p50 / relay p50 |')
+    out.append('|---|---|---|---|---|---|---|---|---|---|---|')
+    by_key = {(r['executor'], r['target'], r.get('attempt', 1)): r for r in runs}
     verdicts = []
     for executor in ('single_threaded', 'events'):
-        relay = by_key.get((executor, 'relay'), {})
-        for target in ('relay', 'dynamics_node'):
-            r = by_key.get((executor, target))
-            if r is None:
-                continue
-
-            def ms(key, r=r):
-                return f'{r[key] / 1e3:.2f}' if key in r else 'n/a'
-            ratio = 'n/a'
-            if 'p50_us' in r and 'p50_us' in relay:
-                ratio = f'{r["p50_us"] / relay["p50_us"]:.2f}'
-            out.append(f'| {executor} | {target} | {r.get("sent", 0)} | {r["received"]} | '
-                       f'{r["lost"]} | {ms("p50_us")} | {ms("p99_us")} | {ms("max_us")} | '
-                       f'{ratio} |')
-        node = by_key.get((executor, 'dynamics_node'), {})
-        if 'p50_us' in node and 'p50_us' in relay:
-            ratio_value = node['p50_us'] / relay['p50_us']
-            ok = node['lost'] == 0 and ratio_value <= 1.25
-            verdicts.append(f'{executor}: lost {node["lost"]}, p50 ratio {ratio_value:.2f}: '
-                            f'{_met(ok)}')
+        attempts = sorted({a for (e, t, a) in by_key if e == executor and t == 'relay'})
+        last = attempts[-1] if attempts else 1
+        for attempt in attempts or [1]:
+            relay = by_key.get((executor, 'relay', attempt), {})
+            for target, label in (('relay', 'relay (baseline)'),
+                                  ('dynamics_node', 'dynamics_node'),
+                                  ('naive_relay', 'naive_relay (reference)')):
+                r = by_key.get((executor, target, 1 if target == 'naive_relay' else attempt))
+                if r is None or (target == 'naive_relay' and attempt != last):
+                    continue
+                out.append(_latency_row(executor, label,
+                                        '-' if target == 'naive_relay' else attempt, r, relay))
+        relay = by_key.get((executor, 'relay', last), {})
+        node = by_key.get((executor, 'dynamics_node', last), {})
+        if 'p50_us' in node:
+            problems = baseline_problems(relay, node) if relay else ['not measured']
+            ratio = node['p50_us'] / relay['p50_us'] if 'p50_us' in relay else float('nan')
+            ok = node['lost'] == 0 and ratio <= 1.25
+            tried = f' after {len(attempts)} attempts' if len(attempts) > 1 else ''
+            verdicts.append(f'{executor}: lost {node["lost"]}, p50 ratio {ratio:.2f}{tried}: '
+                            f'{verdict(problems, ok)}')
         else:
             verdicts.append(f'{executor}: nothing received (lost {node.get("lost", "?")} of '
                             f'{node.get("sent", "?")}; the relay received '
-                            f'{relay.get("received", "?")}): {_met(False)}')
+                            f'{relay.get("received", "?")}): {verdict([], False)}')
     out.append('')
     out.append("Goal: zero loss and p50 at most 1.25 times the relay's. "
                + '; '.join(verdicts) + '.\n')
+
+
+def _latency_row(executor, label, attempt, r, relay):
+    """Return one table row of the latency section; the ratio is against ``relay``."""
+    def ms(value):
+        return f'{value / 1e3:.2f}'
+
+    def field(key):
+        return ms(r[key]) if key in r else 'n/a'
+    ratio = 'n/a'
+    if 'p50_us' in r and 'p50_us' in relay:
+        ratio = f'{r["p50_us"] / relay["p50_us"]:.2f}'
+    parts = ' / '.join(ms(p) for p in r.get('part_p50s_us') or []) or 'n/a'
+    return (f'| {executor} | {label} | {attempt} | {r.get("sent", 0)} | {r["received"]} | '
+            f'{r["lost"]} | {field("p50_us")} | {field("p99_us")} | {field("max_us")} | '
+            f'{parts} | {ratio} |')
 
 
 def _recorder(results, out):
@@ -172,13 +206,28 @@ def _player(results, out):
                'max error [us] |')
     out.append('|---|---|---|---|---|---|')
     for kind, r in player.items():
+        if kind not in ('baseline', 'bag_player'):
+            continue
+
         def f(key, r=r):
             return f'{r[key]:.1f}' if key in r else 'n/a'
         out.append(f'| {kind} | {r["expected"]} | {r["received"]} | {f("p50_us")} | '
                    f'{f("p99_us")} | {f("max_us")} |')
     base, play = player.get('baseline', {}), player.get('bag_player', {})
     out.append('')
-    if 'p50_us' in base and 'p50_us' in play:
+    problems = run_problems(base)
+    tried = base.get('attempt', 1)
+    if tried > 1 or problems:
+        out.append(f'The baseline was measured {tried} time(s) (with the player each time): '
+                   + ('; '.join(f'attempt {i}: {", ".join(r["problems"])}' for i, r in
+                                enumerate(base.get('earlier_attempts', []), 1)) or '-')
+                   + '.\n')
+    if problems:
+        out.append(f'No ratio is reported: the baseline is **invalid** ({"; ".join(problems)}; '
+                   'a plausible baseline loses nothing and its lag behind the schedule stays '
+                   f"within {DRIFT_FACTOR:g} x its first quarter's p50 + "
+                   f'{DRIFT_SLACK_US / 1e3:g} ms).\n')
+    elif 'p50_us' in base and 'p50_us' in play:
         out.append(f'Ratio bag_player / baseline: p50 {play["p50_us"] / base["p50_us"]:.2f}, '
                    f'p99 {play["p99_us"] / base["p99_us"]:.2f}. Relative to the recorded '
                    f'median interval ({play["recorded_p50_interval_us"]:.0f} us) the '
