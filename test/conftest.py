@@ -43,3 +43,9 @@ def pytest_collection_modifyitems(config, items):
     if misplaced:
         raise pytest.UsageError('tests marked ros must live in test/ros/ (so that -m "not ros" '
                                 f'and the folders agree): {", ".join(misplaced)}')
+
+
+def pytest_terminal_summary(terminalreporter):
+    """Say how many node processes the run started (each costs Python start-up and discovery)."""
+    from twolink_dynamics.ros.processes import NodeProcess
+    terminalreporter.write_line(f'node processes started: {NodeProcess.started}')

@@ -1,6 +1,64 @@
 """Test helper: nodes in separate processes plus in-test rclpy nodes on one domain."""
 
-from twolink_dynamics.ros.graph import NodeGraph
+import contextlib
+import importlib
+import io
+import os
+import tempfile
+
+from twolink_dynamics.ros.graph import NodeGraph, NODES_PACKAGE
+
+
+def node_class_of(module):
+    """Return the node class that ``twolink_dynamics.nodes.<module>`` runs."""
+    from rclpy.node import Node
+    loaded = importlib.import_module(f'{NODES_PACKAGE}.{module}')
+    classes = [c for c in vars(loaded).values() if isinstance(c, type)
+               and issubclass(c, Node) and c.__module__ == loaded.__name__]
+    assert len(classes) == 1, (module, classes)
+    return classes[0]
+
+
+@contextlib.contextmanager
+def created_in_process(module, args, domain_id):
+    """
+    Create ``module``'s node here from ``--ros-args *args``, as its process would.
+
+    Yields ``(node, output)``: the node, or None if it refused, and what it printed and
+    logged meanwhile (Python's stderr and the C logger's). rclpy's default context must be
+    free; the node is destroyed and the context shut down afterwards, whatever happens.
+    """
+    import rclpy
+    from rclpy.signals import SignalHandlerOptions
+
+    from twolink_dynamics.ros.node_main import create_node
+    from twolink_dynamics.ros.params import use_requested
+    assert not rclpy.ok(), "rclpy's default context is in use"
+    node_class = node_class_of(module)
+    python_err = io.StringIO()
+    node = None
+    try:
+        with tempfile.TemporaryFile() as c_err:
+            saved = os.dup(2)
+            try:
+                os.dup2(c_err.fileno(), 2)
+                with contextlib.redirect_stderr(python_err):
+                    node, _executor = create_node(
+                        node_class, [module, '--ros-args', *args], domain_id=domain_id,
+                        signal_handler_options=SignalHandlerOptions.NO)
+            finally:
+                os.dup2(saved, 2)
+                os.close(saved)
+                use_requested(None)
+                c_err.seek(0)
+                output = c_err.read().decode(errors='replace') + python_err.getvalue()
+        yield node, output
+    finally:
+        if node is not None:
+            getattr(node, 'close', lambda: None)()     # run_node's end: a recorder's bag
+            node.destroy_node()
+        if rclpy.ok():
+            rclpy.shutdown()
 
 
 class RosGraph(NodeGraph):
@@ -28,12 +86,18 @@ class RosGraph(NodeGraph):
         return super().spin_until(predicate, timeout)
 
     def assert_refuses(self, module, args, named):
-        """Start a node with bad ``args``; it must exit 2 naming ``named``, no traceback."""
-        process = self.start(module, *args)
-        assert process.wait(30) == 2
-        output = process.output()
+        """
+        Create node ``module`` with bad ``args`` here: it must refuse naming ``named``; its output.
+
+        The node is made as its process makes it (:func:`~twolink_dynamics.ros.node_main.
+        create_node` with the same command line, on the graph's domain), without the Python
+        start-up and discovery of a process; an exception instead of the refusal fails the
+        test, as a traceback in the process's output would.
+        """
+        with created_in_process(module, args, self.domain_id) as (node, output):
+            assert node is None, f'{module} started with {args}:\n{output}'
         assert 'refused to start' in output and named in output, output
-        assert 'Traceback' not in output
+        return output
 
     def spin_for(self, seconds):
         """Spin the in-test nodes for ``seconds``."""

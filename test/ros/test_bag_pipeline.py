@@ -160,18 +160,15 @@ def test_recorder_refuses_an_existing_bag_and_a_bad_path(ros_graph, tmp_path):
     publisher.publish(setpoint(0))
     assert publisher.wait_for_all_acked()
     process.stop()
-    again = ros_graph.start('bag_recorder', '-p', f'output:={bag}')
-    assert again.wait(30) == 2
-    assert 'refused to start' in again.output() and bag in again.output()
+    ros_graph.assert_refuses('bag_recorder', ['-p', f'output:={bag}'], bag)
     with BagReader(bag) as reader:
         assert reader.message_count == 1  # untouched
     replaced = ros_graph.start('bag_recorder', '-p', f'output:={bag}', '-p', 'overwrite:=true')
     assert ros_graph.spin_until(lambda: 'recording' in replaced.output(), 30.0)
     replaced.stop()
     (tmp_path / 'file').write_text('not a folder')
-    blocked = ros_graph.start('bag_recorder', '-p', f'output:={tmp_path / "file" / "bag"}')
-    assert blocked.wait(30) == 2
-    assert 'refused to start' in blocked.output() and 'Traceback' not in blocked.output()
+    ros_graph.assert_refuses('bag_recorder', ['-p', f'output:={tmp_path / "file" / "bag"}'],
+                             str(tmp_path / 'file'))
 
 
 def reference_bag(case):

@@ -287,10 +287,9 @@ def test_bad_parameters_are_refused_at_start(node, args, named, ros_graph):
 
 @pytest.mark.ros
 def test_nonphysical_inertia_is_refused_unless_allowed(ros_graph):
-    refused = ros_graph.start('dynamics_node', '-p', 'link1_axial_inertia:=-0.5')
-    assert refused.wait(30) == 2
-    assert 'not positive semidefinite' in refused.output()
-    assert 'allow_nonphysical_inertia' in refused.output()
+    output = ros_graph.assert_refuses('dynamics_node', ['-p', 'link1_axial_inertia:=-0.5'],
+                                      'not positive semidefinite')
+    assert 'allow_nonphysical_inertia' in output
     harness = Harness(ros_graph, '-p', 'm2:=-1.0', '-p', 'allow_nonphysical_inertia:=true')
     assert 'describe no physical body' in harness.process.output()
     harness.send(joint_state(1.0))

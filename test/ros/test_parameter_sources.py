@@ -5,18 +5,15 @@ rcl keeps a parameter's first type and drops later values of another type withou
 the nodes read the command line's sources themselves and refuse those values by name.
 """
 
-import json
 import os
-import subprocess
-import sys
 
 import pytest
+from ros_graph import created_in_process
 
 from twolink_dynamics.config_paths import case_file, robot_file
 from twolink_dynamics.node_parameters import PACKAGE_PARAMETERS, RCLPY_PARAMETERS
 from twolink_dynamics.ros.parameter_sources import (ParameterSourceError,
                                                     requested_parameters, unknown_keys)
-from twolink_dynamics.ros.processes import isolated_env
 from twolink_dynamics.tools import check_model, run_case
 
 
@@ -77,8 +74,9 @@ BAD_LATER_VALUES = {
 @pytest.mark.parametrize('case', sorted(BAD_LATER_VALUES))
 def test_dynamics_node_refuses_a_wrong_value_anywhere(case, ros_graph):
     args, named, detail = BAD_LATER_VALUES[case]
-    ros_graph.assert_refuses('dynamics_node', ['--params-file', robot_file(), *args], named)
-    assert detail in ros_graph.group.processes[-1].output()
+    output = ros_graph.assert_refuses('dynamics_node', ['--params-file', robot_file(), *args],
+                                      named)
+    assert detail in output
 
 
 @pytest.mark.ros
@@ -94,15 +92,15 @@ def test_a_later_params_file_with_a_wrong_type_refuses(ros_graph, tmp_path):
 
 
 @pytest.mark.ros
-def test_a_typo_in_a_shared_params_file_is_warned_about_once(ros_graph, tmp_path):
+def test_a_typo_in_a_shared_params_file_is_warned_about_once(domain_id, tmp_path):
+    """The node starts (a shared file may hold other nodes' keys) and warns of the typo once."""
     typo = write(tmp_path / 'typo.yaml', '/**:\n  ros__parameters:\n    m_2: 7.0\n')
-    process = ros_graph.start('dynamics_node', '--params-file', robot_file(),
-                              '--params-file', typo, '--params-file', case_file('fig22'))
-    assert ros_graph.spin_until(lambda: 'is not a parameter' in process.output(), 30)
-    ros_graph.spin_for(0.5)
-    assert process.poll() is None
-    assert process.output().count("'m_2' is not a parameter of any twolink_dynamics node") == 1
-    assert 'case' not in process.output().split('is not a parameter')[0][-40:]
+    args = ['--params-file', robot_file(), '--params-file', typo,
+            '--params-file', case_file('fig22')]
+    with created_in_process('dynamics_node', args, domain_id) as (node, output):
+        assert node is not None, output
+    assert output.count("'m_2' is not a parameter of any twolink_dynamics node") == 1, output
+    assert 'case' not in output.split('is not a parameter')[0][-40:]
 
 
 @pytest.mark.parametrize('tool', ['run_case', 'check_model'])
@@ -121,37 +119,19 @@ def test_tools_refuse_a_robot_file_with_an_unknown_key(tool, tmp_path, capsys):
 REPO_ROOT = os.path.abspath(os.path.join(os.path.dirname(__file__), '..', '..'))
 REFERENCE_BAG = os.path.join(REPO_ROOT,
                              'bags', 'fig22')
-NODE_CLASSES = {
-    'trajectory_node': 'TrajectoryNode', 'dynamics_node': 'DynamicsNode',
-    'effort_controller': 'EffortControllerNode', 'sim_arm': 'SimArmNode',
-    'bag_player': 'BagPlayer', 'bag_recorder': 'BagRecorder',
-    'trajectory_annotator': 'TrajectoryAnnotator',
-}
-DECLARED_BY_EACH_NODE = """
-import json, sys
-import rclpy
-from importlib import import_module
-rclpy.init(args=sys.argv[3:])
-module = import_module('twolink_dynamics.nodes.' + sys.argv[1])
-node = getattr(module, sys.argv[2])()
-names = sorted(node.get_parameters_by_prefix(''))
-node.destroy_node()
-print(json.dumps(names))
-"""
+NODES = ['bag_player', 'bag_recorder', 'dynamics_node', 'effort_controller', 'sim_arm',
+         'trajectory_annotator', 'trajectory_node']
 
 
-@pytest.mark.parametrize('node_name', sorted(NODE_CLASSES))
+@pytest.mark.parametrize('node_name', NODES)
 def test_the_parameter_list_is_what_each_node_declares(node_name, domain_id, tmp_path):
     """PACKAGE_PARAMETERS, which the unknown-key warnings use, matches the nodes."""
     needs = {'trajectory_node': ['case:=fig22'], 'bag_player': [f'bag:={REFERENCE_BAG}'],
              'bag_recorder': [f'output:={tmp_path / "bag"}']}
-    args = ['--ros-args'] + [t for value in needs.get(node_name, []) for t in ('-p', value)]
-    result = subprocess.run(
-        [sys.executable, '-c', DECLARED_BY_EACH_NODE, node_name, NODE_CLASSES[node_name],
-         'x', *args], env=isolated_env(domain_id), capture_output=True, text=True,
-        timeout=120)
-    assert result.returncode == 0, result.stderr
-    declared = set(json.loads(result.stdout.strip().splitlines()[-1])) - set(RCLPY_PARAMETERS)
+    args = [t for value in needs.get(node_name, []) for t in ('-p', value)]
+    with created_in_process(node_name, args, domain_id) as (node, output):
+        assert node is not None, output
+        declared = set(node.get_parameters_by_prefix('')) - set(RCLPY_PARAMETERS)
     if node_name == 'bag_recorder':
         declared -= {'bag'}            # it records every other parameter it is given
     assert declared == set(PACKAGE_PARAMETERS[node_name])

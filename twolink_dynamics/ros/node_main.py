@@ -73,6 +73,19 @@ def _create(node_class, args):
     return node, executor
 
 
+def create_node(node_class, args=None, **init_kwargs):
+    """
+    Initialise rclpy from ``args`` and create the node as :func:`run_node` does.
+
+    Returns ``(node, executor)``, or ``(None, None)`` after printing why it refused (the exit
+    status 2 of a node process); ``init_kwargs`` go to ``rclpy.init``.  The caller destroys
+    the node and shuts rclpy down.
+    """
+    if not _init(node_class, args, **init_kwargs):
+        return None, None
+    return _create(node_class, args)
+
+
 def run_node(node_class, args=None):
     """
     Create ``node_class`` and spin it until it finishes or is interrupted; return exit code.

@@ -167,8 +167,12 @@ class NodeProcess:
     The child gets SIGTERM when the starting thread dies (see :func:`parent_death_preexec`).
     """
 
+    #: How many node processes this Python process has started (the test suite reports it).
+    started = 0
+
     def __init__(self, module, ros_args=(), env=None, log_path=None, name=None):
         self.name = name or module.rsplit('.', 1)[-1]
+        NodeProcess.started += 1
         self.command = [sys.executable, '-m', module, '--ros-args', *ros_args]
         self._log = open(log_path, 'wb') if log_path else subprocess.DEVNULL
         self.log_path = log_path
