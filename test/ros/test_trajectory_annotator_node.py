@@ -7,10 +7,7 @@ efforts are checked against the closed form (2.39)/(2.40) and, for a UR5, agains
 on its URDF; bad trajectories are counted on /diagnostics and nothing is published.
 """
 
-import json
 import math
-import subprocess
-import sys
 
 from builtin_interfaces.msg import Duration
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
@@ -20,7 +17,6 @@ import pytest
 from rclpy.node import Node
 from rclpy.qos import qos_profile_system_default
 from stamped_messages import stamp_ns
-from test_parameter_sources import DECLARED_BY_EACH_NODE
 from test_trajectory_annotation import smooth_motion, ur5_reference
 from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
 from twolink_dynamics.model.bang_bang_profile import bang_bang_profile
@@ -28,10 +24,8 @@ from twolink_dynamics.model.paper_cases import PAPER_CASES
 from twolink_dynamics.model.robot_params import RobotParams
 from twolink_dynamics.model.torque_split import torque_split
 from twolink_dynamics.model.urdf_model import UrdfChainModel
-from twolink_dynamics.node_parameters import PACKAGE_PARAMETERS, RCLPY_PARAMETERS
 from twolink_dynamics.nodes.trajectory_annotator import TRAJECTORY_QOS
 from twolink_dynamics.ros.collector import Collector
-from twolink_dynamics.ros.processes import isolated_env
 from urdf_references import robot_path
 
 JTC_TOPIC = '/joint_trajectory_controller/joint_trajectory'
@@ -317,13 +311,3 @@ def test_without_a_controller_nothing_is_published_and_it_says_so(ros_graph):
 ], ids=['negative-period', 'tiny-period', 'negative-bound', 'empty-topic', 'missing-urdf'])
 def test_a_wrong_parameter_refuses_to_start_with_one_line(args, named, ros_graph):
     ros_graph.assert_refuses('trajectory_annotator', args, named)
-
-
-def test_the_parameter_list_is_what_the_node_declares(domain_id):
-    result = subprocess.run(
-        [sys.executable, '-c', DECLARED_BY_EACH_NODE, 'trajectory_annotator',
-         'TrajectoryAnnotator', 'x', '--ros-args'], env=isolated_env(domain_id),
-        capture_output=True, text=True, timeout=120)
-    assert result.returncode == 0, result.stderr
-    declared = set(json.loads(result.stdout.strip().splitlines()[-1])) - set(RCLPY_PARAMETERS)
-    assert declared == set(PACKAGE_PARAMETERS['trajectory_annotator'])

@@ -37,8 +37,9 @@ def workspace(tmp_path_factory):
     for name in PACKAGE_FILES:
         src = os.path.join(ROOT, name)
         if os.path.isdir(src):
-            shutil.copytree(src, source / name,
-                            ignore=shutil.ignore_patterns('__pycache__', '*.pyc'))
+            # bench/ is not part of the package, nor are its tests (test_bench_*).
+            shutil.copytree(src, source / name, ignore=shutil.ignore_patterns(
+                '__pycache__', '*.pyc', 'test_bench_*.py'))
         else:
             shutil.copy2(src, source / name)
     colcon(workspace, 'build', '--base-paths', 'src', '--event-handlers', 'console_direct-')
