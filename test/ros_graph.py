@@ -43,9 +43,11 @@ def created_in_process(module, args, domain_id):
             try:
                 os.dup2(c_err.fileno(), 2)
                 with contextlib.redirect_stderr(python_err):
+                    # --log-level info: a process's default, which an earlier rclpy.init
+                    # of this test process (the fuzz test's 'fatal') would otherwise keep.
                     node, _executor = create_node(
-                        node_class, [module, '--ros-args', *args], domain_id=domain_id,
-                        signal_handler_options=SignalHandlerOptions.NO)
+                        node_class, [module, '--ros-args', *args, '--log-level', 'info'],
+                        domain_id=domain_id, signal_handler_options=SignalHandlerOptions.NO)
             finally:
                 os.dup2(saved, 2)
                 os.close(saved)

@@ -74,9 +74,15 @@ def test_installed_executable_runs_and_finds_its_config(workspace):
     assert "'m2'" in refused.stderr
 
 
-def test_colcon_test_runs_the_ament_linters(workspace):
+def test_colcon_test_runs_the_package_tests(workspace):
+    """
+    ``colcon test`` runs the package's pytest suite in the build folder and reports it.
+
+    One small unit file stands for the suite: the linters (test_flake8, test_pep257) and the
+    rest already ran once in this run, from the source tree.
+    """
     colcon(workspace, 'test', '--base-paths', 'src', '--event-handlers', 'console_direct-',
-           '--pytest-args', '-m', 'linter')
+           '--pytest-args', '-m', 'not ros and not linter', '-k', 'test_start_gate')
     output = colcon(workspace, 'test-result', '--all', '--verbose')
     assert '0 errors, 0 failures' in output, output
-    assert '2 tests' in output, output
+    assert '12 tests' in output, output
