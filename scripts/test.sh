@@ -7,4 +7,5 @@ venv="${TWOLINK_TEST_VENV:-.venv-test}"
 python3 -m venv "$venv"
 "$venv/bin/python" -m pip install --quiet --disable-pip-version-check -r requirements-test.txt
 export PATH="$PWD/$venv/bin:$PATH"
-exec "$venv/bin/python" -m pytest test -ra "$@"
+# --durations: the slowest tests, so that a slow one shows in every run.
+exec "$venv/bin/python" -m pytest test -ra --durations=25 "$@"

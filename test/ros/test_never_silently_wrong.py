@@ -119,6 +119,8 @@ def test_two_trajectory_nodes_never_give_a_mixed_feedforward(ros_graph):
 #: ``ros2 topic echo`` (reliable, depth 10) and a plotter (best effort).
 FOREIGN_LISTENERS = (QoSProfile(depth=10),
                      QoSProfile(depth=10, reliability=ReliabilityPolicy.BEST_EFFORT))
+#: The duration [s] of the start-order tests' fig22 motion.
+SHORT_FIG22 = 2.0
 
 
 @pytest.mark.ros
@@ -135,7 +137,9 @@ def test_default_start_order_loses_nothing(dynamics_first, foreign, ros_graph):
     echoes = [ros_graph.add(Collector, {'joint_setpoints': JointState}, name=f'echo_{i}',
                             qos=qos) for i, qos in enumerate(FOREIGN_LISTENERS[:foreign])]
     collector = ros_graph.add(Collector, {'feedforward_effort': JointState})
-    expected = sample_count(PAPER_CASES['fig22'].duration, 100.0) + 1
+    # fig22 in 2 s instead of 6 s: the start is what is tested, and a shorter motion plays
+    # in a third of the wall-clock time; every waiting parameter keeps its default.
+    expected = sample_count(SHORT_FIG22, 100.0) + 1
 
     def start_dynamics():
         return ros_graph.start('dynamics_node', '--params-file', robot_file(),
@@ -143,7 +147,8 @@ def test_default_start_order_loses_nothing(dynamics_first, foreign, ros_graph):
 
     def start_trajectory():
         return ros_graph.start('trajectory_node', '--params-file', robot_file(),
-                               '--params-file', case_file('fig22'))
+                               '--params-file', case_file('fig22'),
+                               '-p', f'duration:={SHORT_FIG22}')
     if dynamics_first:
         # As in two terminals: dynamics_node is up (its log says so) before the second starts.
         dynamics = start_dynamics()
