@@ -3,9 +3,10 @@ The relays of the latency benchmarks: subscribe to joint_setpoints, republish ea
 
 The baseline (``drain:=true``, the default) receives the way dynamics_node does: the same
 QoS, the same executor, and with the SingleThreadedExecutor the same draining (the callback
-republishes its message, then takes up to dynamics_node's DRAIN_LIMIT already-queued messages
-with ``take_queued`` and republishes each; with the EventsExecutor one message per callback,
-as dynamics_node). It does nothing else, so it is the floor of the node's latency.
+republishes its message, then hands up to dynamics_node's DRAIN_LIMIT already-queued
+messages to ``handle_queued``, dynamics_node's own call, which republishes each; with the
+EventsExecutor one message per callback, as dynamics_node). It does nothing else, so it is
+the floor of the node's latency.
 ``drain:=false`` is the naive relay, one message per executor callback whatever the executor:
 a labelled reference only, since it falls behind at 1 kHz where the node keeps up.
 """
@@ -17,7 +18,7 @@ from twolink_dynamics.nodes.dynamics_node import DRAIN_LIMIT
 from twolink_dynamics.ros.node_main import EXECUTORS, run_node
 from twolink_dynamics.ros.params import declare
 from twolink_dynamics.ros.qos import STREAM_QOS
-from twolink_dynamics.ros.queued import take_queued
+from twolink_dynamics.ros.queued import handle_queued
 
 
 class RelayNode(Node):
@@ -32,6 +33,7 @@ class RelayNode(Node):
         self.drain = declare(self, 'drain', True,
                              'take the queued messages in each callback, as dynamics_node')
         self.publisher = self.create_publisher(JointState, 'feedforward_effort', STREAM_QOS)
+        self._republish = lambda msg, _info: self.publisher.publish(msg)
         drains = self.drain and self.executor_kind != 'events'
         self.subscription = self.create_subscription(
             JointState, 'joint_setpoints', self.on_input if drains else self.publisher.publish,
@@ -39,13 +41,8 @@ class RelayNode(Node):
 
     def on_input(self, msg, info):
         """Republish ``msg``, then the ones already queued behind it (at most DRAIN_LIMIT)."""
-        # ``info`` unused: taken for dynamics_node's take path (message and its info).
-        self.publisher.publish(msg)
-        for _ in range(DRAIN_LIMIT):
-            taken = take_queued(self.subscription)
-            if taken is None:
-                return
-            self.publisher.publish(taken[0])
+        self._republish(msg, info)
+        handle_queued(self.subscription, self._republish, DRAIN_LIMIT)
 
 
 def main(args=None):

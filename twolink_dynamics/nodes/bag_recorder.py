@@ -29,7 +29,6 @@ import os
 import time
 
 from rcl_interfaces.msg import ParameterDescriptor, SetParametersResult
-from rclpy.exceptions import InvalidHandle
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
@@ -41,6 +40,7 @@ from ..bag.writer import BagWriter
 from ..node_parameters import RCLPY_PARAMETERS
 from ..parameter_schema import node_schema
 from ..plots.robot_identity import ROBOT_KEY, robot_record
+from ..ros import queued
 from ..ros.message_types import message_class, qos_to_yaml
 from ..ros.node_main import DRAIN_LIMIT, DRAIN_QUIET_PERIOD, run_draining_node
 from ..ros.params import declare_parameters, ParameterError
@@ -243,12 +243,7 @@ class BagRecorder(Node):
         for topic, subscription in self.subscriptions_by_topic.items():
             write = self._writer_for(topic)
             while True:
-                try:
-                    with subscription.handle:
-                        message = subscription.handle.take_message(subscription.msg_type,
-                                                                   subscription.raw)
-                except InvalidHandle:
-                    break
+                message = queued.take_queued(subscription)
                 if message is None:
                     break
                 write(message[0])

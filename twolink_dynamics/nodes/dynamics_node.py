@@ -19,7 +19,7 @@ from ..model.torque_split import PARTS
 from ..ros.node_main import run_node
 from ..ros.params import declare_parameters, joint_limits
 from ..ros.qos import DIAGNOSTICS_QOS, STREAM_QOS
-from ..ros.queued import take_queued
+from ..ros.queued import handle_queued
 from ..ros.robot_model import other_publishers, RobotModelSource
 from ..ros.single_publisher import SinglePublisherGuard
 from ..ros.throttled_log import ThrottledLog
@@ -226,11 +226,7 @@ class DynamicsNode(Node):
         their message info.
         """
         handler(msg, info)
-        for _ in range(DRAIN_LIMIT):
-            taken = take_queued(self.subscription)
-            if taken is None:
-                return
-            handler(*taken)
+        handle_queued(self.subscription, handler, DRAIN_LIMIT)
 
     def on_joint_state(self, msg: JointState, info):
         self._received_in_period += 1

@@ -16,3 +16,16 @@ def take_queued(subscription):
             return subscription.handle.take_message(subscription.msg_type, subscription.raw)
     except InvalidHandle:
         return None
+
+
+def handle_queued(subscription, handler, limit):
+    """
+    Call ``handler(msg, info)`` on the messages already queued in ``subscription``, in order.
+
+    At most ``limit`` of them; the rest wait for the next callback.
+    """
+    for _ in range(limit):
+        taken = take_queued(subscription)
+        if taken is None:
+            return
+        handler(*taken)
