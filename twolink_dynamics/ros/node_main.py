@@ -94,12 +94,10 @@ def run_node(node_class, args=None):
     ``node.close()``, if it exists, runs at the end whatever ended the spin (SIGINT and
     SIGTERM end it cleanly).
     """
-    if not _init(node_class, args):
-        return 2
     node = None
     try:
         try:
-            node, executor = _create(node_class, args)
+            node, executor = create_node(node_class, args)
         except (KeyboardInterrupt, ExternalShutdownException, _rclpy.RCLError):
             # SIGINT/SIGTERM while the node was being made: stop without a traceback.
             if rclpy.ok():
@@ -143,14 +141,13 @@ def run_draining_node(node_class, args=None, quiet_period=DRAIN_QUIET_PERIOD):
     at most DRAIN_LIMIT: a node that knows more must come waits for the writers' resends.  While
     publishers keep publishing nothing goes quiet; a second signal ends the wait at once.
     """
-    if not _init(node_class, args, signal_handler_options=SignalHandlerOptions.NO):
-        return 2
     stop = []
     previous = {sig: signal.signal(sig, lambda signum, _frame: stop.append(signum))
                 for sig in (signal.SIGINT, signal.SIGTERM, signal.SIGHUP)}
     node = None
     try:
-        node, executor = _create(node_class, args)
+        node, executor = create_node(node_class, args,
+                                     signal_handler_options=SignalHandlerOptions.NO)
         if node is None:
             return 2
         while not stop and node.exit_code == 0:
